@@ -148,6 +148,8 @@ struct PrimRef {
     bounds: Bounds3,
     centroid: Vec3,
     index: u32,
+    /// tested four at a time when a leaf holds only such primitives (plain triangles)
+    packable: bool,
 }
 
 /// Per-ray constants of the slab test.
@@ -227,6 +229,12 @@ impl Bvh {
     /// Builds over primitive bounds; returns the hierarchy and the primitive order its
     /// leaves refer to (leaf ranges index into that order).
     pub fn build(bounds: &[Bounds3]) -> (Bvh, Vec<u32>) {
+        Self::build_with(bounds, &[])
+    }
+
+    /// [`Self::build`] knowing which primitives the caller tests four at a time (`packable[i]`,
+    /// missing entries false): the cost model prices a leaf of such primitives by its packets.
+    pub fn build_with(bounds: &[Bounds3], packable: &[bool]) -> (Bvh, Vec<u32>) {
         let mut refs: Vec<PrimRef> = bounds
             .iter()
             .enumerate()
@@ -234,6 +242,7 @@ impl Bvh {
                 bounds: *b,
                 centroid: b.centroid(),
                 index: i as u32,
+                packable: packable.get(i).copied().unwrap_or(false),
             })
             .collect();
         if refs.is_empty() {
@@ -265,6 +274,27 @@ impl Bvh {
     /// build order) and, on a closer hit, lowers `t_max` and returns true.
     #[inline(always)]
     pub fn traverse<F: FnMut(u32, &mut f32) -> bool>(
+        &self,
+        rb: &RayBoxes,
+        t_max: &mut f32,
+        mut test: F,
+    ) -> bool {
+        self.traverse_leaves(rb, t_max, |first, count, t_max| {
+            let mut hit = false;
+            for i in first..first + count {
+                if test(i, t_max) {
+                    hit = true;
+                }
+            }
+            hit
+        })
+    }
+
+    /// Closest-hit traversal by leaves: `test(child, count, t_max)` tests a leaf as its node
+    /// stores it (`child` and `count` as built, or as rewritten through [`Self::leaves_mut`])
+    /// and, on a closer hit, lowers `t_max` and returns true.
+    #[inline(always)]
+    pub fn traverse_leaves<F: FnMut(u32, u32, &mut f32) -> bool>(
         &self,
         rb: &RayBoxes,
         t_max: &mut f32,
@@ -302,11 +332,8 @@ impl Bvh {
                     continue;
                 }
                 if node.count[j] > 0 {
-                    let first = node.child[j];
-                    for i in first..first + node.count[j] {
-                        if test(i, t_max) {
-                            hit = true;
-                        }
+                    if test(node.child[j], node.count[j], t_max) {
+                        hit = true;
                     }
                 } else {
                     inner[ni] = j;
@@ -344,6 +371,20 @@ impl Bvh {
         t_max: f32,
         mut test: F,
     ) -> bool {
+        self.any_hit_leaves(rb, t_max, |first, count, t_max| {
+            (first..first + count).any(|i| test(i, t_max))
+        })
+    }
+
+    /// Any-hit traversal by leaves (see [`Self::traverse_leaves`]): stops at the first leaf
+    /// for which `test(child, count, t_max)` is true.
+    #[inline(always)]
+    pub fn any_hit_leaves<F: FnMut(u32, u32, f32) -> bool>(
+        &self,
+        rb: &RayBoxes,
+        t_max: f32,
+        mut test: F,
+    ) -> bool {
         if self.wide.is_empty() {
             return false;
         }
@@ -359,11 +400,8 @@ impl Bvh {
                     continue;
                 }
                 if node.count[j] > 0 {
-                    let first = node.child[j];
-                    for i in first..first + node.count[j] {
-                        if test(i, t_max) {
-                            return true;
-                        }
+                    if test(node.child[j], node.count[j], t_max) {
+                        return true;
                     }
                 } else if next.is_none() {
                     next = Some(node.child[j]);
@@ -383,6 +421,17 @@ impl Bvh {
                 }
             }
         }
+    }
+
+    /// The leaves of the wide hierarchy as (child, count) slots, in node order, for a caller
+    /// that re-encodes them (its own leaf tests then decode them). `count` must stay non-zero.
+    pub fn leaves_mut(&mut self) -> impl Iterator<Item = (&mut u32, &mut u32)> {
+        self.wide.iter_mut().flat_map(|n| {
+            n.child
+                .iter_mut()
+                .zip(n.count.iter_mut())
+                .filter(|(_, c)| **c > 0)
+        })
     }
 
     /// Maximum depth (for tests and statistics).
@@ -426,9 +475,11 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
     let n = refs.len();
     let mut bounds = Bounds3::EMPTY;
     let mut cb = Bounds3::EMPTY;
+    let mut packable = 0;
     for r in refs.iter() {
         bounds = bounds.union(r.bounds);
         cb = cb.union_point(r.centroid);
+        packable += usize::from(r.packable);
     }
     if n == 1 {
         out.push(leaf(bounds, first, 1));
@@ -482,7 +533,12 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
         }
         let total = bounds.surface_area();
         let split_cost = 0.5 + if total > 0.0 { best / total } else { 0.0 };
-        let leaf_cost = n as f32;
+        // A packet of four triangles costs about 1.2 single tests.
+        let leaf_cost = if packable == n {
+            n.div_ceil(4) as f32 * 1.2
+        } else {
+            n as f32
+        };
         if !best.is_finite() || depth > MAX_SAH_DEPTH {
             if n <= MAX_LEAF {
                 out.push(leaf(bounds, first, n));

@@ -11,8 +11,13 @@ pub use bvh::{Bvh, RayBoxes};
 
 use crate::geometry::{Bounds3, Ray, Transform, Vec3};
 use crate::shapes::{
-    intersect_triangle, Quadric, RayShear, SurfaceInteraction, TriangleMesh, NONE,
+    intersect_triangle, tri4_candidates, Quadric, RayShear, SurfaceInteraction, Tri4, TriangleMesh,
+    NONE,
 };
+
+/// Set in a leaf's count when the leaf is a run of [`Tri4`] packets (`child` then indexes
+/// [`PrimSet::tri4`] and the low bits count packets).
+const PACKET_LEAF: u32 = 1 << 31;
 
 /// Geometry of one primitive, stored in leaf order for the intersection loop.
 #[derive(Clone, Copy, Debug)]
@@ -66,6 +71,8 @@ pub struct PrimSet {
     bvh: Bvh,
     geom: Vec<PrimGeom>,
     info: Vec<PrimInfo>,
+    /// leaves of two or more plain triangles, four to a packet
+    tri4: Vec<Tri4>,
 }
 
 /// A curve segment with its placement.
@@ -179,7 +186,17 @@ impl PrimSet {
     /// Build the hierarchy over primitives.
     pub fn build(prims: Vec<(PrimInfo, Bounds3)>, geometry: &Geometry) -> PrimSet {
         let bounds: Vec<Bounds3> = prims.iter().map(|p| p.1).collect();
-        let (bvh, order) = Bvh::build(&bounds);
+        let packable: Vec<bool> = prims
+            .iter()
+            .map(|(pi, _)| match pi.shape {
+                ShapeRef::Triangle { mesh, .. } => {
+                    let m = &geometry.meshes[mesh as usize];
+                    m.alpha == NONE && m.shadow_alpha == NONE
+                }
+                _ => false,
+            })
+            .collect();
+        let (bvh, order) = Bvh::build_with(&bounds, &packable);
         let mut geom = Vec::with_capacity(order.len());
         let mut info = Vec::with_capacity(order.len());
         for &i in &order {
@@ -200,7 +217,30 @@ impl PrimSet {
             });
             info.push(pi);
         }
-        PrimSet { bvh, geom, info }
+        let mut bvh = bvh;
+        let mut tri4 = Vec::new();
+        for (child, count) in bvh.leaves_mut() {
+            let prims = *child..*child + *count;
+            let tris: Vec<([Vec3; 3], u32)> = prims
+                .clone()
+                .filter_map(|i| match geom[i as usize] {
+                    PrimGeom::Triangle(p) => Some((p, i)),
+                    _ => None,
+                })
+                .collect();
+            if tris.len() < 2 || tris.len() != prims.len() {
+                continue;
+            }
+            *child = tri4.len() as u32;
+            *count = PACKET_LEAF | tris.len().div_ceil(4) as u32;
+            tri4.extend(tris.chunks(4).map(Tri4::pack));
+        }
+        PrimSet {
+            bvh,
+            geom,
+            info,
+            tri4,
+        }
     }
 
     /// Bounds.
@@ -299,80 +339,124 @@ impl Geometry {
     ) -> bool {
         let rb = RayBoxes::new(ray.o, ray.d);
         let sh = RayShear::new(ray.d);
-        set.bvh
-            .traverse(&rb, t_max, |i, t_max| match set.geom[i as usize] {
-                PrimGeom::Triangle([p0, p1, p2]) => {
-                    if let Some((t, b0, b1, b2)) =
-                        intersect_triangle(ray.o, &sh, *t_max, p0, p1, p2)
-                    {
-                        *t_max = t;
-                        *hit = Hit {
-                            t,
-                            b: [b0, b1, b2],
-                            prim: i,
-                            instance,
-                        };
-                        true
-                    } else {
-                        false
-                    }
-                }
-                PrimGeom::AlphaTriangle([p0, p1, p2]) => {
-                    if let Some((t, b0, b1, b2)) =
-                        intersect_triangle(ray.o, &sh, *t_max, p0, p1, p2)
-                    {
-                        if self.alpha_cut(set.info(i), ray, t, [b0, b1, b2], false) {
-                            return false;
+        set.bvh.traverse_leaves(&rb, t_max, |first, count, t_max| {
+            if count & PACKET_LEAF != 0 {
+                let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
+                let mut found = false;
+                for pk in &set.tri4[packets] {
+                    let mut m = tri4_candidates(ray.o, &sh, *t_max, pk);
+                    while m != 0 {
+                        let j = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let [p0, p1, p2] = pk.triangle(j);
+                        if let Some((t, b0, b1, b2)) =
+                            intersect_triangle(ray.o, &sh, *t_max, p0, p1, p2)
+                        {
+                            *t_max = t;
+                            *hit = Hit {
+                                t,
+                                b: [b0, b1, b2],
+                                prim: pk.prim[j],
+                                instance,
+                            };
+                            found = true;
                         }
-                        *t_max = t;
-                        *hit = Hit {
-                            t,
-                            b: [b0, b1, b2],
-                            prim: i,
-                            instance,
-                        };
-                        true
-                    } else {
-                        false
                     }
                 }
-                PrimGeom::Quadric(q) => {
-                    let r = Ray::new(ray.o, ray.d, *t_max);
-                    if let Some(t) = self.quadrics[q as usize].intersect_t(&r) {
-                        *t_max = t;
-                        *hit = Hit {
-                            t,
-                            b: [0.0; 3],
-                            prim: i,
-                            instance,
-                        };
-                        true
-                    } else {
-                        false
+                return found;
+            }
+            let mut found = false;
+            for i in first..first + count {
+                if self.hit_prim(set, i, ray, &sh, t_max, hit, instance) {
+                    found = true;
+                }
+            }
+            found
+        })
+    }
+
+    /// Closest-hit test of primitive `i` of `set` (see [`Self::intersect_set`]).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn hit_prim(
+        &self,
+        set: &PrimSet,
+        i: u32,
+        ray: &Ray,
+        sh: &RayShear,
+        t_max: &mut f32,
+        hit: &mut Hit,
+        instance: u32,
+    ) -> bool {
+        match set.geom[i as usize] {
+            PrimGeom::Triangle([p0, p1, p2]) => {
+                if let Some((t, b0, b1, b2)) = intersect_triangle(ray.o, sh, *t_max, p0, p1, p2) {
+                    *t_max = t;
+                    *hit = Hit {
+                        t,
+                        b: [b0, b1, b2],
+                        prim: i,
+                        instance,
+                    };
+                    true
+                } else {
+                    false
+                }
+            }
+            PrimGeom::AlphaTriangle([p0, p1, p2]) => {
+                if let Some((t, b0, b1, b2)) = intersect_triangle(ray.o, sh, *t_max, p0, p1, p2) {
+                    if self.alpha_cut(set.info(i), ray, t, [b0, b1, b2], false) {
+                        return false;
                     }
+                    *t_max = t;
+                    *hit = Hit {
+                        t,
+                        b: [b0, b1, b2],
+                        prim: i,
+                        instance,
+                    };
+                    true
+                } else {
+                    false
                 }
-                PrimGeom::Curve(c) => {
-                    let r = Ray::new(ray.o, ray.d, *t_max);
-                    if let Some(h) = self.curves[c as usize].intersect(&r) {
-                        *t_max = h.t;
-                        *hit = Hit {
-                            t: h.t,
-                            b: [0.0; 3],
-                            prim: i,
-                            instance,
-                        };
-                        true
-                    } else {
-                        false
-                    }
+            }
+            PrimGeom::Quadric(q) => {
+                let r = Ray::new(ray.o, ray.d, *t_max);
+                if let Some(t) = self.quadrics[q as usize].intersect_t(&r) {
+                    *t_max = t;
+                    *hit = Hit {
+                        t,
+                        b: [0.0; 3],
+                        prim: i,
+                        instance,
+                    };
+                    true
+                } else {
+                    false
                 }
-                PrimGeom::Instance(k) => {
-                    let inst = &self.instances[k as usize];
-                    let r = inst.world_to_instance.ray(ray);
-                    let set = &self.object_sets[inst.set as usize];
-                    self.intersect_set(set, &r, t_max, hit, k)
+            }
+            PrimGeom::Curve(c) => {
+                let r = Ray::new(ray.o, ray.d, *t_max);
+                if let Some(h) = self.curves[c as usize].intersect(&r) {
+                    *t_max = h.t;
+                    *hit = Hit {
+                        t: h.t,
+                        b: [0.0; 3],
+                        prim: i,
+                        instance,
+                    };
+                    true
+                } else {
+                    false
                 }
-            })
+            }
+            PrimGeom::Instance(k) => {
+                let inst = &self.instances[k as usize];
+                let r = inst.world_to_instance.ray(ray);
+                let set = &self.object_sets[inst.set as usize];
+                self.intersect_set(set, &r, t_max, hit, k)
+            }
+        }
     }
 
     /// True when an alpha mask cuts the surface away at this triangle hit.
@@ -415,26 +499,49 @@ impl Geometry {
         let rb = RayBoxes::new(ray.o, ray.d);
         let sh = RayShear::new(ray.d);
         set.bvh
-            .any_hit(&rb, ray.t_max, |i, t_max| match set.geom[i as usize] {
-                PrimGeom::Triangle([p0, p1, p2]) => {
-                    intersect_triangle(ray.o, &sh, t_max, p0, p1, p2).is_some()
-                }
-                PrimGeom::AlphaTriangle([p0, p1, p2]) => {
-                    match intersect_triangle(ray.o, &sh, t_max, p0, p1, p2) {
-                        Some((t, b0, b1, b2)) => {
-                            !self.alpha_cut(set.info(i), ray, t, [b0, b1, b2], true)
+            .any_hit_leaves(&rb, ray.t_max, |first, count, t_max| {
+                if count & PACKET_LEAF != 0 {
+                    let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
+                    return set.tri4[packets].iter().any(|pk| {
+                        let mut m = tri4_candidates(ray.o, &sh, t_max, pk);
+                        while m != 0 {
+                            let j = m.trailing_zeros() as usize;
+                            m &= m - 1;
+                            let [p0, p1, p2] = pk.triangle(j);
+                            if intersect_triangle(ray.o, &sh, t_max, p0, p1, p2).is_some() {
+                                return true;
+                            }
                         }
-                        None => false,
-                    }
+                        false
+                    });
                 }
-                PrimGeom::Quadric(q) => self.quadrics[q as usize].intersect_t(ray).is_some(),
-                PrimGeom::Curve(c) => self.curves[c as usize].intersect(ray).is_some(),
-                PrimGeom::Instance(k) => {
-                    let inst = &self.instances[k as usize];
-                    let r = inst.world_to_instance.ray(ray);
-                    self.occluded_set(&self.object_sets[inst.set as usize], &r)
-                }
+                (first..first + count).any(|i| self.occludes_prim(set, i, ray, &sh, t_max))
             })
+    }
+
+    /// Any-hit test of primitive `i` of `set` within (0, t_max).
+    #[inline(always)]
+    fn occludes_prim(&self, set: &PrimSet, i: u32, ray: &Ray, sh: &RayShear, t_max: f32) -> bool {
+        match set.geom[i as usize] {
+            PrimGeom::Triangle([p0, p1, p2]) => {
+                intersect_triangle(ray.o, sh, t_max, p0, p1, p2).is_some()
+            }
+            PrimGeom::AlphaTriangle([p0, p1, p2]) => {
+                match intersect_triangle(ray.o, sh, t_max, p0, p1, p2) {
+                    Some((t, b0, b1, b2)) => {
+                        !self.alpha_cut(set.info(i), ray, t, [b0, b1, b2], true)
+                    }
+                    None => false,
+                }
+            }
+            PrimGeom::Quadric(q) => self.quadrics[q as usize].intersect_t(ray).is_some(),
+            PrimGeom::Curve(c) => self.curves[c as usize].intersect(ray).is_some(),
+            PrimGeom::Instance(k) => {
+                let inst = &self.instances[k as usize];
+                let r = inst.world_to_instance.ray(ray);
+                self.occluded_set(&self.object_sets[inst.set as usize], &r)
+            }
+        }
     }
 
     /// True when anything lies along the ray within (0, ray.t_max).
@@ -536,5 +643,90 @@ pub fn transform_interaction(t: &Transform, si: &SurfaceInteraction) -> SurfaceI
         dndv: t.normal(si.dndv),
         wo: t.vector(si.wo).normalize(),
         ..*si
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::vec3;
+    use crate::sampling::{uniform_sample_sphere, Rng};
+
+    /// A soup of random triangles (many packed four to a leaf) and a large floor.
+    fn soup() -> Geometry {
+        let mut rng = Rng::new(5);
+        let mut p = Vec::new();
+        let mut indices = Vec::new();
+        for k in 0..3000u32 {
+            let c = vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 10.0;
+            for _ in 0..3 {
+                p.push(c + vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 0.6);
+            }
+            indices.extend([3 * k, 3 * k + 1, 3 * k + 2]);
+        }
+        let base = p.len() as u32;
+        p.extend([
+            vec3(-50.0, -50.0, 0.0),
+            vec3(50.0, -50.0, 0.0),
+            vec3(50.0, 50.0, 0.0),
+            vec3(-50.0, 50.0, 0.0),
+        ]);
+        indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+        let n = indices.len() / 3;
+        let mut geo = Geometry::default();
+        geo.meshes.push(TriangleMesh {
+            p,
+            indices,
+            ..Default::default()
+        });
+        geo.finish(
+            (0..n as u32)
+                .map(|tri| PrimInfo {
+                    shape: ShapeRef::Triangle { mesh: 0, tri },
+                    material: 0,
+                    area_light: NONE,
+                    alpha: NONE,
+                })
+                .collect(),
+        );
+        geo
+    }
+
+    #[test]
+    fn packets_are_used_and_hits_match_brute_force() {
+        let geo = soup();
+        assert!(geo.top.tri4.len() > 300, "{} packets", geo.top.tri4.len());
+        let mesh = &geo.meshes[0];
+        let mut rng = Rng::new(17);
+        let (mut hits, mut occluded) = (0, 0);
+        for _ in 0..4000 {
+            let o = vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 12.0 - vec3(1.0, 1.0, 1.0);
+            let d = uniform_sample_sphere(rng.uniform2());
+            let t_max = if rng.uniform() < 0.5 {
+                f32::INFINITY
+            } else {
+                3.0
+            };
+            let ray = Ray::new(o, d, t_max);
+            let sh = RayShear::new(d);
+            let brute = (0..mesh.len())
+                .filter_map(|i| {
+                    let [p0, p1, p2] = mesh.positions(i);
+                    intersect_triangle(o, &sh, t_max, p0, p1, p2).map(|h| (h.0, i))
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let got = geo.intersect(&ray);
+            assert_eq!(got.map(|h| h.t), brute.map(|b| b.0));
+            if let (Some(h), Some((_, i))) = (got, brute) {
+                let ShapeRef::Triangle { tri, .. } = geo.top.info(h.prim).shape else {
+                    panic!("not a triangle");
+                };
+                assert_eq!(tri as usize, i);
+                hits += 1;
+            }
+            assert_eq!(geo.occluded(&ray), brute.is_some());
+            occluded += usize::from(brute.is_some());
+        }
+        assert!(hits > 1000 && occluded < 3900, "{hits} {occluded}");
     }
 }

@@ -69,16 +69,32 @@ fn clamp_unit_f64(x: f64) -> f64 {
     x.clamp(0.0, ONE_MINUS_EPSILON_F64)
 }
 
-/// Appends the most significant digit: `(reversed * base + last + extra) * inv_base_n`, using
+/// `base^n` by squaring. Both the digit-by-digit and the table-driven radical inverse divide by
+/// this, so that they agree bit for bit.
+#[inline(always)]
+fn pow_f64(base: f64, mut n: u32) -> f64 {
+    let mut r = 1.0f64;
+    let mut b = base;
+    while n > 0 {
+        if n & 1 != 0 {
+            r *= b;
+        }
+        b *= b;
+        n >>= 1;
+    }
+    r
+}
+
+/// Appends the most significant digit: `(reversed * base + last + extra) / base^n`, using
 /// 128-bit arithmetic when `reversed * base + last` overflows `u64` (only possible for indices
 /// close to `2^64`).
 #[inline(always)]
-fn finish_reversed(reversed: u64, base: u64, last: u64, extra: f64, inv_base_n: f64) -> f64 {
+fn finish_reversed(reversed: u64, base: u64, last: u64, extra: f64, n: u32) -> f64 {
+    let scale = pow_f64(base as f64, n);
     match reversed.checked_mul(base).and_then(|r| r.checked_add(last)) {
-        Some(r) => (r as f64 + extra) * inv_base_n,
+        Some(r) => (r as f64 + extra) / scale,
         None => {
-            ((u128::from(reversed) * u128::from(base) + u128::from(last)) as f64 + extra)
-                * inv_base_n
+            ((u128::from(reversed) * u128::from(base) + u128::from(last)) as f64 + extra) / scale
         }
     }
 }
@@ -94,31 +110,146 @@ fn finish_reversed(reversed: u64, base: u64, last: u64, extra: f64, inv_base_n: 
 /// base get division by a constant, and so that the identity `map` compiles away.
 #[inline(always)]
 fn reverse_digits(base: u64, mut a: u64, map: impl Fn(u64) -> u64, tail: f64) -> f64 {
-    let inv_base = 1.0 / base as f64;
     let base2 = base * base;
-    let inv_base2 = inv_base * inv_base;
     let mut reversed: u64 = 0;
-    let mut inv_base_n = 1.0f64;
+    let mut n = 0u32;
     while a >= base2 {
         let next = a / base2;
         let pair = a - next * base2;
         let high = pair / base;
         let low = pair - high * base;
         reversed = reversed * base2 + map(low) * base + map(high);
-        inv_base_n *= inv_base2;
+        n += 2;
         a = next;
     }
     if a >= base {
         let next = a / base;
         reversed = reversed * base + map(a - next * base);
-        inv_base_n *= inv_base;
+        n += 1;
         a = next;
     }
     if a == 0 {
         // Only reached for a == 0 (a leading digit is never zero).
-        return (reversed as f64 + tail) * inv_base_n;
+        return (reversed as f64 + tail) / pow_f64(base as f64, n);
     }
-    finish_reversed(reversed, base, map(a), tail, inv_base_n * inv_base)
+    finish_reversed(reversed, base, map(a), tail, n + 1)
+}
+
+/// Bases up to this prime (the first [`TABLE_DIMS`] dimensions) have digit tables.
+const TABLE_DIMS: usize = 18;
+
+/// Largest table: `base^m <= TABLE_LIMIT`.
+const TABLE_LIMIT: u64 = 4096;
+
+/// `(m, base^m)`: the most digits whose combinations fit in [`TABLE_LIMIT`] entries.
+const fn chunk_digits(base: u64) -> (u32, u64) {
+    let mut m = 0;
+    let mut bm = 1;
+    while bm * base <= TABLE_LIMIT {
+        bm *= base;
+        m += 1;
+    }
+    (m, bm)
+}
+
+/// Indices below this use the tables (above it the reversed integer could overflow `u64`).
+const TABLE_MAX_INDEX: u64 = 1 << 52;
+
+/// Digit tables of one base and permutation, for [`reverse_with_table`]: `chunk[x]` is the `m`
+/// digits of `x < base^m` (leading zeros included) reversed and mapped, read as an integer;
+/// `top[x]` is the same without leading zeros, in the low 16 bits, with the digit count above.
+#[derive(Clone, Debug)]
+struct DigitTable {
+    chunk: Vec<u16>,
+    top: Vec<u32>,
+}
+
+impl DigitTable {
+    fn new(base: u64, map: impl Fn(u64) -> u64) -> DigitTable {
+        let (m, bm) = chunk_digits(base);
+        let mut chunk = Vec::with_capacity(bm as usize);
+        let mut top = Vec::with_capacity(bm as usize);
+        for x in 0..bm {
+            let (mut a, mut full, mut short, mut nd) = (x, 0u64, 0u64, 0u32);
+            for _ in 0..m {
+                let d = a % base;
+                full = full * base + map(d);
+                if a > 0 {
+                    short = short * base + map(d);
+                    nd += 1;
+                }
+                a /= base;
+            }
+            chunk.push(full as u16);
+            top.push(short as u32 | (nd << 16));
+        }
+        DigitTable { chunk, top }
+    }
+}
+
+/// [`reverse_digits`] for `a <` [`TABLE_MAX_INDEX`] with `m` digits per step from a table (the
+/// same integer, digit count and division, so the same result bit for bit).
+#[inline(always)]
+fn reverse_with_table(base: u64, t: &DigitTable, mut a: u64, tail: f64) -> f64 {
+    let (m, bm) = chunk_digits(base);
+    let mut reversed: u64 = 0;
+    let mut n = 0u32;
+    while a >= bm {
+        let next = a / bm;
+        let c = t.chunk.get((a - next * bm) as usize).copied().unwrap_or(0);
+        reversed = reversed * bm + u64::from(c);
+        n += m;
+        a = next;
+    }
+    let top = t.top.get(a as usize).copied().unwrap_or(0);
+    let nd = top >> 16;
+    reversed = reversed * pow_u64(base, nd) + u64::from(top & 0xffff);
+    n += nd;
+    (reversed as f64 + tail) / pow_f64(base as f64, n)
+}
+
+#[inline(always)]
+fn pow_u64(base: u64, n: u32) -> u64 {
+    let mut r = 1u64;
+    for _ in 0..n {
+        r = r.wrapping_mul(base);
+    }
+    r
+}
+
+/// Digit tables of the unscrambled radical inverse (identity digits).
+fn identity_tables() -> &'static [DigitTable] {
+    static TABLES: std::sync::OnceLock<Vec<DigitTable>> = std::sync::OnceLock::new();
+    TABLES.get_or_init(|| {
+        PRIMES[..TABLE_DIMS]
+            .iter()
+            .map(|&p| DigitTable::new(u64::from(p), |d| d))
+            .collect()
+    })
+}
+
+/// Invokes `$m!` with `dimension => prime` pairs for the dimensions that have digit tables.
+macro_rules! with_table_primes {
+    ($m:ident) => {
+        $m!(
+            0 => 2, 1 => 3, 2 => 5, 3 => 7, 4 => 11, 5 => 13, 6 => 17, 7 => 19, 8 => 23, 9 => 29,
+            10 => 31, 11 => 37, 12 => 41, 13 => 43, 14 => 47, 15 => 53, 16 => 59, 17 => 61
+        )
+    };
+}
+
+/// The table path for dimension `dim < TABLE_DIMS` with its tables `t`.
+#[inline]
+fn table_dispatch(dim: usize, t: &DigitTable, a: u64, tail: f64) -> f64 {
+    macro_rules! arms {
+        ($($d:literal => $p:literal),*) => {
+            match dim {
+                $($d => reverse_with_table($p, t, a, tail),)*
+                _ => 0.0,
+            }
+        };
+    }
+    with_table_primes!(arms)
 }
 
 /// Radical inverse of `a` in `base` (2..=8161) as an `f64` (not yet clamped).
@@ -172,6 +303,9 @@ macro_rules! with_small_primes {
 /// Unclamped radical inverse for a dimension already reduced modulo [`PRIME_TABLE_SIZE`].
 #[inline]
 fn radical_inverse_dispatch(dim: usize, a: u64) -> f64 {
+    if dim > 0 && dim < TABLE_DIMS && a < TABLE_MAX_INDEX {
+        return table_dispatch(dim, &identity_tables()[dim], a, 0.0);
+    }
     macro_rules! arms {
         ($($d:literal => $p:literal),*) => {
             match dim {
@@ -302,6 +436,8 @@ pub struct DigitPermutations {
     data: Vec<u16>,
     /// `offsets[d]..offsets[d + 1]` is the range of permutation `d` in `data`.
     offsets: Vec<usize>,
+    /// digit tables of the first [`TABLE_DIMS`] permutations
+    tables: Vec<DigitTable>,
 }
 
 impl DigitPermutations {
@@ -324,7 +460,30 @@ impl DigitPermutations {
             }
         }
         offsets.push(data.len());
-        Self { data, offsets }
+        let tables = (0..TABLE_DIMS)
+            .map(|d| {
+                let perm = &data[offsets[d]..offsets[d + 1]];
+                DigitTable::new(u64::from(PRIMES[d]), |x| u64::from(perm[x as usize]))
+            })
+            .collect();
+        Self {
+            data,
+            offsets,
+            tables,
+        }
+    }
+
+    /// [`scrambled_radical_inverse`] with this set's permutation for `dim` (the same value bit
+    /// for bit; small bases take several digits per step from precomputed tables).
+    #[inline]
+    pub fn scrambled_radical_inverse(&self, dim: usize, a: u64) -> f32 {
+        let d = dim % PRIME_TABLE_SIZE;
+        if let (Some(t), true) = (self.tables.get(d), a < TABLE_MAX_INDEX) {
+            let perm0 = self.get(d).first().copied().unwrap_or(0);
+            let tail = f64::from(perm0) / f64::from(PRIMES[d] - 1);
+            return to_unit_f32(table_dispatch(d, t, a, tail));
+        }
+        scrambled_radical_inverse(dim, self.get(dim), a)
     }
 
     /// The permutation of `0..PRIMES[dim]` for dimension `dim` (wrapping modulo
@@ -597,6 +756,37 @@ mod tests {
                 assert_eq!(
                     scrambled_radical_inverse(dim, &identity[..base], a),
                     radical_inverse(dim, a),
+                    "dim {dim} a {a}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn digit_tables_match_digit_by_digit() {
+        let perms = DigitPermutations::new(11);
+        let mut rng = 0x1234_5678_9abc_def0u64;
+        let mut indices = test_indices();
+        for _ in 0..2000 {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            // Indices of every size, including around the table limit.
+            indices.push(rng >> (rng % 64));
+        }
+        indices.extend([TABLE_MAX_INDEX - 1, TABLE_MAX_INDEX, 4095, 4096, 2186, 2187]);
+        for (dim, &prime) in PRIMES.iter().enumerate().take(TABLE_DIMS + 2) {
+            let base = prime as usize;
+            let identity: Vec<u16> = (0..base as u16).collect();
+            for &a in &indices {
+                assert_eq!(
+                    perms.scrambled_radical_inverse(dim, a),
+                    scrambled_radical_inverse(dim, perms.get(dim), a),
+                    "dim {dim} a {a}"
+                );
+                assert_eq!(
+                    radical_inverse(dim, a),
+                    scrambled_radical_inverse(dim, &identity, a),
                     "dim {dim} a {a}"
                 );
             }

@@ -16,9 +16,8 @@
 use std::sync::Arc;
 
 use super::lowdiscrepancy::{
-    fixed_point_to_f32, inverse_radical_inverse, radical_inverse, sample_02,
-    scrambled_radical_inverse, sobol_bits, DigitPermutations, ONE_MINUS_EPSILON, PRIME_TABLE_SIZE,
-    SOBOL_DIMENSIONS,
+    fixed_point_to_f32, inverse_radical_inverse, radical_inverse, sample_02, sobol_bits,
+    DigitPermutations, ONE_MINUS_EPSILON, PRIME_TABLE_SIZE, SOBOL_DIMENSIONS,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -507,7 +506,7 @@ impl HaltonSampler {
             1 => radical_inverse(1, g / self.base_scales[1]),
             _ => {
                 let d = 2 + (dim as usize - 2) % (PRIME_TABLE_SIZE - 2);
-                scrambled_radical_inverse(d, self.permutations.get(d), g)
+                self.permutations.scrambled_radical_inverse(d, g)
             }
         }
     }

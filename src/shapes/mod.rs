@@ -12,4 +12,4 @@ mod triangle;
 
 pub use interaction::{SurfaceInteraction, NONE};
 pub use quadric::{Quadric, QuadricKind, ShapeSample};
-pub use triangle::{intersect_triangle, RayShear, TriangleMesh};
+pub use triangle::{intersect_triangle, tri4_candidates, RayShear, Tri4, TriangleMesh};

@@ -314,6 +314,114 @@ pub fn intersect_triangle(
     Some((t, e0 * inv_det, e1 * inv_det, e2 * inv_det))
 }
 
+/// Four triangles side by side for [`tri4_candidates`]: `v[vertex][axis][lane]`.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+pub struct Tri4 {
+    /// vertex coordinates, one lane per triangle
+    pub v: [[[f32; 4]; 3]; 3],
+    /// lanes in use (bit `j` for lane `j`)
+    pub lanes: u32,
+    /// the caller's index of each lane's triangle
+    pub prim: [u32; 4],
+}
+
+impl Tri4 {
+    /// Packs up to four triangles `(vertices, index)`; unused lanes are masked off.
+    pub fn pack(tris: &[([Vec3; 3], u32)]) -> Tri4 {
+        debug_assert!(!tris.is_empty() && tris.len() <= 4);
+        let mut t = Tri4 {
+            v: [[[0.0; 4]; 3]; 3],
+            lanes: 0,
+            prim: [0; 4],
+        };
+        for (j, (p, i)) in tris.iter().enumerate().take(4) {
+            for (k, pk) in p.iter().enumerate() {
+                t.v[k][0][j] = pk.x;
+                t.v[k][1][j] = pk.y;
+                t.v[k][2][j] = pk.z;
+            }
+            t.prim[j] = *i;
+            t.lanes |= 1 << j;
+        }
+        t
+    }
+
+    /// The vertices of lane `j`.
+    #[inline(always)]
+    pub fn triangle(&self, j: usize) -> [Vec3; 3] {
+        let v = &self.v;
+        [0, 1, 2].map(|k| Vec3::new(v[k][0][j], v[k][1][j], v[k][2][j]))
+    }
+}
+
+/// [`intersect_triangle`] on four triangles at once: the mask of lanes that may hit within
+/// (0, t_max). Every lane the scalar test accepts is in the mask (the arithmetic is the same,
+/// lane by lane); lanes that need the scalar test's double-precision edge fallback are included
+/// too, so the caller confirms each candidate with [`intersect_triangle`] (which also gives the
+/// barycentrics). Most rays hit no triangle of a leaf, and those are settled here.
+#[inline(always)]
+pub fn tri4_candidates(o: Vec3, sh: &RayShear, t_max: f32, tri: &Tri4) -> u32 {
+    let oo = [o.x, o.y, o.z];
+    let (kx, ky, kz) = (sh.kx, sh.ky, sh.kz);
+    let (ox, oy, oz) = (oo[kx], oo[ky], oo[kz]);
+    let [v0, v1, v2] = &tri.v;
+    let mut out = [false; 4];
+    for j in 0..4 {
+        let az = v0[kz][j] - oz;
+        let bz = v1[kz][j] - oz;
+        let cz = v2[kz][j] - oz;
+        let ax = (v0[kx][j] - ox) + sh.sx * az;
+        let ay = (v0[ky][j] - oy) + sh.sy * az;
+        let bx = (v1[kx][j] - ox) + sh.sx * bz;
+        let by = (v1[ky][j] - oy) + sh.sy * bz;
+        let cx = (v2[kx][j] - ox) + sh.sx * cz;
+        let cy = (v2[ky][j] - oy) + sh.sy * cz;
+        let e0 = bx * cy - by * cx;
+        let e1 = cx * ay - cy * ax;
+        let e2 = ax * by - ay * bx;
+        let fallback = (e0 == 0.0) | (e1 == 0.0) | (e2 == 0.0);
+        let mixed = ((e0 < 0.0) | (e1 < 0.0) | (e2 < 0.0)) & ((e0 > 0.0) | (e1 > 0.0) | (e2 > 0.0));
+        let det = e0 + e1 + e2;
+        let az = az * sh.sz;
+        let bz = bz * sh.sz;
+        let cz = cz * sh.sz;
+        let t_scaled = e0 * az + e1 * bz + e2 * cz;
+        let lim = t_max * det;
+        let neg_bad = (det < 0.0) & ((t_scaled >= 0.0) | (t_scaled < lim));
+        let pos_bad = (det > 0.0) & ((t_scaled <= 0.0) | (t_scaled > lim));
+        let inv_det = 1.0 / det;
+        let t = t_scaled * inv_det;
+        let max_zt = fmax(fmax(az.abs(), bz.abs()), cz.abs());
+        let delta_z = gamma(3) * max_zt;
+        let max_xt = fmax(fmax(ax.abs(), bx.abs()), cx.abs());
+        let max_yt = fmax(fmax(ay.abs(), by.abs()), cy.abs());
+        let delta_x = gamma(5) * (max_xt + max_zt);
+        let delta_y = gamma(5) * (max_yt + max_zt);
+        let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+        let max_e = fmax(fmax(e0.abs(), e1.abs()), e2.abs());
+        let delta_t =
+            3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
+        let near = t <= delta_t;
+        let hit = !(mixed | (det == 0.0) | neg_bad | pos_bad | near);
+        out[j] = fallback | hit;
+    }
+    let mut mask = 0;
+    for (j, &c) in out.iter().enumerate() {
+        mask |= (c as u32) << j;
+    }
+    mask & tri.lanes
+}
+
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -379,6 +487,46 @@ mod tests {
                 .count();
             assert!(hits >= 1, "ray through the shared edge slipped through");
         }
+    }
+
+    #[test]
+    fn tri4_candidates_cover_every_scalar_hit() {
+        let mut rng = Rng::new(99);
+        let mut v = |s: f32| {
+            vec3(
+                rng.uniform() * s - s / 2.0,
+                rng.uniform() * s - s / 2.0,
+                rng.uniform() * s - s / 2.0,
+            )
+        };
+        let (mut hits, mut rejected) = (0, 0);
+        for k in 0..20000 {
+            // Small triangles around the origin, some sharing vertices, some degenerate.
+            let a = v(2.0);
+            let mut tris: Vec<([Vec3; 3], u32)> =
+                (0..4).map(|j| ([a, v(2.0), v(2.0)], j)).collect();
+            tris[3].0[2] = tris[3].0[1];
+            let n = 1 + k % 4;
+            let pk = Tri4::pack(&tris[..n]);
+            let o = v(8.0);
+            let d = a + v(1.0) - o;
+            let sh = RayShear::new(d);
+            let t_max = if k % 3 == 0 { f32::INFINITY } else { 1.0 };
+            let mask = tri4_candidates(o, &sh, t_max, &pk);
+            assert_eq!(mask & !pk.lanes, 0);
+            for (j, (p, _)) in tris[..n].iter().enumerate() {
+                assert_eq!(pk.triangle(j), *p);
+                let scalar = intersect_triangle(o, &sh, t_max, p[0], p[1], p[2]).is_some();
+                if scalar {
+                    hits += 1;
+                    assert!(mask & (1 << j) != 0, "lane {j} of case {k} missed");
+                } else if mask & (1 << j) == 0 {
+                    rejected += 1;
+                }
+            }
+        }
+        // Both outcomes occur, and the packet test settles the misses itself.
+        assert!(hits > 1000 && rejected > 10000, "{hits} {rejected}");
     }
 
     #[test]
