@@ -48,7 +48,70 @@ fn killeroo() -> Option<TriangleMesh> {
     scene.geometry.meshes.into_iter().max_by_key(|m| m.len())
 }
 
+/// Rays of a real render: the killeroo scene's camera rays through every pixel centre, and
+/// shadow rays from their hits towards the light's centre.
+fn scene_rays() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/corpus/killeroo-simple/killeroo-simple.pbrt");
+    let Ok(scene) = caustica::scene::load_file(&path) else {
+        return;
+    };
+    let [w, h] = scene.camera.resolution;
+    let mut rays = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            let p = caustica::geometry::vec2(x as f32 + 0.5, y as f32 + 0.5);
+            if let Some((ray, _)) = scene.camera.generate_ray_weighted(p, [0.5, 0.5]) {
+                rays.push(ray);
+            }
+        }
+    }
+    let light = vec3(150.0, 120.0, 20.0);
+    let t = Instant::now();
+    let mut shadow = Vec::with_capacity(rays.len());
+    for ray in &rays {
+        if let Some(hit) = scene.geometry.intersect(ray) {
+            let p = ray.at(hit.t);
+            let n = (light - p).normalize();
+            let o = p + n * 1e-2;
+            // A point on the near side of the light sphere (radius 3).
+            let target = light - n * 3.0;
+            shadow.push(Ray::new(o, target - o, 1.0 - 1e-3));
+        }
+    }
+    let closest = t.elapsed();
+    let t = Instant::now();
+    let mut n_si = 0usize;
+    for ray in &rays {
+        if scene.intersect(ray).is_some() {
+            n_si += 1;
+        }
+    }
+    let with_si = t.elapsed();
+    let t = Instant::now();
+    let mut occl = 0usize;
+    for ray in &shadow {
+        if scene.geometry.occluded(ray) {
+            occl += 1;
+        }
+    }
+    let any = t.elapsed();
+    println!("killeroo-simple scene: {} camera rays", rays.len());
+    println!(
+        "  camera rays:  {:8.2} Mrays/s closest hit, {:.2} Mrays/s with the surface interaction ({:.0}% hit)",
+        rays.len() as f64 / closest.as_secs_f64() / 1e6,
+        rays.len() as f64 / with_si.as_secs_f64() / 1e6,
+        100.0 * n_si as f64 / rays.len() as f64
+    );
+    println!(
+        "  shadow rays:  {:8.2} Mrays/s ({:.0}% occluded)",
+        shadow.len() as f64 / any.as_secs_f64() / 1e6,
+        100.0 * occl as f64 / shadow.len().max(1) as f64
+    );
+}
+
 fn main() {
+    scene_rays();
     let n_rays: usize = std::env::var("CAUSTICA_BENCH_RAYS")
         .ok()
         .and_then(|v| v.parse().ok())

@@ -1,7 +1,7 @@
 //! Caustica: a physically based renderer built around stochastic progressive photon
 //! mapping (SPPM), reading pbrt-v3 scene files.
 #![warn(missing_docs)]
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 // `!(x > 0.0)` is deliberate: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 

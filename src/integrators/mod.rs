@@ -1,6 +1,7 @@
 //! Integrators: stochastic progressive photon mapping (the heart of Caustica).
 
 pub mod direct;
+pub mod fpenv;
 pub mod path;
 pub mod sppm;
 

@@ -191,6 +191,7 @@ pub fn render(
                 stopped.store(true, Ordering::Relaxed);
                 return;
             }
+            let _flush = crate::integrators::fpenv::FlushDenormals::new();
             let mut s = sampler.clone();
             for ty in 0..tile.h {
                 for tx in 0..tile.w {

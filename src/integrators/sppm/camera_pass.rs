@@ -5,7 +5,7 @@
 
 use super::{PixelState, SppmContext, VisiblePoint};
 use crate::bsdf::{Lobe, TransportMode, DIFFUSE, GLOSSY, REFLECTION, TRANSMISSION};
-use crate::geometry::vec2;
+use crate::geometry::{vec2, Bounds3, Vec3};
 use crate::integrators::direct::{bsdf_at, escaped_le, sample_one_light, surface_le};
 use crate::materials::TexDiffs;
 use crate::sampling::samplers::HaltonSampler;
@@ -36,11 +36,36 @@ pub struct TileScratch {
     pub lobes: Vec<Lobe>,
 }
 
-/// Statistics of one camera pass.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct CameraPassStats {
+/// What one tile's camera paths produced, besides the visible points themselves.
+#[derive(Clone, Copy, Debug)]
+pub struct TileOutput {
     /// pixels that found a visible point
     pub visible_points: usize,
+    /// union of the boxes p ± r of the visible points (r: the pixel's current radius)
+    pub bounds: Bounds3,
+    /// the largest of those radii
+    pub max_radius: f32,
+}
+
+impl Default for TileOutput {
+    fn default() -> Self {
+        TileOutput {
+            visible_points: 0,
+            bounds: Bounds3::EMPTY,
+            max_radius: 0.0,
+        }
+    }
+}
+
+impl TileOutput {
+    /// The output of two tiles together.
+    pub fn merge(self, o: TileOutput) -> TileOutput {
+        TileOutput {
+            visible_points: self.visible_points + o.visible_points,
+            bounds: self.bounds.union(o.bounds),
+            max_radius: self.max_radius.max(o.max_radius),
+        }
+    }
 }
 
 /// Trace one iteration's camera paths for one tile.
@@ -54,12 +79,13 @@ pub fn trace_tile(
     scratch: &mut TileScratch,
     pixels: &mut [PixelState],
     vps: &mut [VisiblePoint],
-) -> usize {
+) -> TileOutput {
+    let _flush = crate::integrators::fpenv::FlushDenormals::new();
     let scene = ctx.scene;
     let max_depth = ctx.settings.max_depth;
     let (spread_angle, spread_offset) = scene.camera.pixel_spread();
     scratch.lobes.clear();
-    let mut found = 0;
+    let mut out = TileOutput::default();
     let mut bsdf = crate::bsdf::Bsdf::empty(TransportMode::Radiance);
     for ty in 0..tile.h {
         for tx in 0..tile.w {
@@ -155,7 +181,15 @@ pub fn trace_tile(
                         tile: tile_index,
                         footprint: spread_offset + spread_angle * path_len,
                     };
-                    found += 1;
+                    let r = pixels[k].stats.radius;
+                    if !beta.is_black() {
+                        out.visible_points += 1;
+                        out.bounds = out
+                            .bounds
+                            .union_point(si.p - Vec3::splat(r))
+                            .union_point(si.p + Vec3::splat(r));
+                        out.max_radius = out.max_radius.max(r);
+                    }
                     break;
                 }
                 if depth + 1 < max_depth {
@@ -188,5 +222,5 @@ pub fn trace_tile(
             }
         }
     }
-    found
+    out
 }

@@ -12,8 +12,12 @@
 //! nothing because the distance test rejects them. The sums need no atomics, each pixel's
 //! photons are added in a fixed order (so images are bit-identical for any thread count), and
 //! a purely diffuse visible point evaluates its BSDF once per pixel instead of per photon.
+//!
+//! Since the distance test decides, the buckets need not be §4.2's: the bins have a
+//! power-of-two size (at least the grid's hash size) and a multiplicative hash of §4.2's cell
+//! hash, so finding a bucket costs a multiply and a shift instead of a 64-bit division.
 
-use super::grid::{hash, GridShape};
+use super::grid::GridShape;
 use super::photon_pass::PhotonStats;
 use super::VisiblePoint;
 use crate::bsdf::{BsdfRef, Lobe, TransportMode, ALL};
@@ -40,18 +44,31 @@ pub struct PhotonBins {
     offsets: Vec<u32>,
     hits: Vec<PhotonHit>,
     cursor: Vec<u32>,
+    /// 64 − log2(number of buckets)
+    shift: u32,
+}
+
+/// Bucket of a cell among `2^(64 - shift)`: Fibonacci hashing of §4.2's cell hash (the high
+/// bits of the product depend on every bit of the hash).
+#[inline(always)]
+fn bucket_of(cell: [i32; 3], shift: u32) -> usize {
+    let x = (cell[0] as i64 as u64).wrapping_mul(73856093);
+    let y = (cell[1] as i64 as u64).wrapping_mul(19349663);
+    let z = (cell[2] as i64 as u64).wrapping_mul(83492791);
+    ((x ^ y ^ z).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> shift) as usize
 }
 
 impl PhotonBins {
-    /// Bin hits (given as per-chunk vectors, in photon order) by bucket; hits outside the
-    /// grid bounds are dropped. Returns the number of hits kept.
+    /// Bin hits (given as per-chunk vectors, in photon order) by bucket. Returns the number
+    /// of hits.
     pub fn build(&mut self, shape: &GridShape, chunks: &[Vec<PhotonHit>]) -> usize {
-        let n = shape.hash_size;
+        let n = shape.hash_size.max(2).next_power_of_two();
+        self.shift = 64 - n.trailing_zeros();
         self.offsets.clear();
         self.offsets.resize(n + 1, 0);
         for c in chunks {
             for h in c {
-                let b = hash(h.cell, n);
+                let b = self.bucket_index(h.cell);
                 self.offsets[b + 1] += 1;
             }
         }
@@ -65,7 +82,7 @@ impl PhotonBins {
         self.cursor.extend_from_slice(&self.offsets[..n]);
         for c in chunks {
             for h in c {
-                let b = hash(h.cell, n);
+                let b = self.bucket_index(h.cell);
                 let slot = self.cursor[b] as usize;
                 self.cursor[b] += 1;
                 self.hits[slot] = *h;
@@ -74,9 +91,16 @@ impl PhotonBins {
         total
     }
 
-    /// The hits in a bucket.
+    /// The bucket index of a cell.
     #[inline(always)]
-    pub fn bucket(&self, b: usize) -> &[PhotonHit] {
+    pub fn bucket_index(&self, cell: [i32; 3]) -> usize {
+        bucket_of(cell, self.shift)
+    }
+
+    /// The hits binned with a cell's bucket (hits of other cells included).
+    #[inline(always)]
+    pub fn bucket(&self, cell: [i32; 3]) -> &[PhotonHit] {
+        let b = self.bucket_index(cell);
         &self.hits[self.offsets[b] as usize..self.offsets[b + 1] as usize]
     }
 }
@@ -96,7 +120,7 @@ pub fn lambertian_only(lobes: &[Lobe]) -> Option<Rgb> {
 }
 
 /// Gather this batch's photons for one visible point: returns (Σ β·f, count) and adds to
-/// `stats.checks`.
+/// `stats.checks`, `stats.deposits` and `stats.cells`.
 #[inline]
 pub fn gather(
     shape: &GridShape,
@@ -108,6 +132,7 @@ pub fn gather(
 ) -> (Rgb, u32) {
     let r2 = radius * radius;
     let (lo, hi) = shape.cell_range(vp.p, radius);
+    stats.cells += (0..3).map(|i| (hi[i] - lo[i] + 1) as u64).product::<u64>();
     let mut phi = Rgb::BLACK;
     let mut m = 0u32;
     let ng = vp.geo.ng;
@@ -124,7 +149,7 @@ pub fn gather(
         for y in lo[1]..=hi[1] {
             for x in lo[0]..=hi[0] {
                 let cell = [x, y, z];
-                let hits = bins.bucket(hash(cell, shape.hash_size));
+                let hits = bins.bucket(cell);
                 stats.checks += hits.len() as u64;
                 for h in hits {
                     if h.cell != cell || h.p.distance_squared(vp.p) > r2 {

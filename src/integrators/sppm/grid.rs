@@ -57,6 +57,12 @@ impl GridShape {
                 || (Bounds3::EMPTY, 0.0f32),
                 |a, b| (a.0.union(b.0), a.1.max(b.1)),
             );
+        Self::from_bounds(n_pixels, bounds, max_r)
+    }
+
+    /// The shape for visible-point boxes with union `bounds` and largest radius `max_r`
+    /// (computed by the caller, e.g. while the visible points were made).
+    pub fn from_bounds(n_pixels: usize, bounds: Bounds3, max_r: f32) -> Option<GridShape> {
         if bounds.is_empty() || !(max_r > 0.0) {
             return None;
         }

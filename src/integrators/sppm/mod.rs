@@ -19,12 +19,13 @@ use crate::bsdf::{BsdfFrame, Lobe};
 use crate::film::PixelBounds;
 use crate::geometry::Vec3;
 use crate::integrators::direct::{light_power_distribution, total_power};
+use crate::integrators::fpenv;
 use crate::integrators::SppmSettings;
 use crate::sampling::samplers::HaltonSampler;
 use crate::sampling::Distribution1D;
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
-use camera_pass::{Tile, TileScratch};
+use camera_pass::{Tile, TileOutput, TileScratch};
 use grid::VisiblePointGrid;
 use photon_pass::PhotonStats;
 use rayon::prelude::*;
@@ -344,11 +345,12 @@ pub fn render(
     for iter in 0..n_iter {
         // 4.1 camera pass, parallel over tiles.
         let t0 = Instant::now();
+        let tiles_out: TileOutput;
         {
             let px = split_tiles(&mut pixels, &layout.tiles);
             let vp = split_tiles(&mut vps, &layout.tiles);
             let ctx_ref = &ctx;
-            let found: usize = layout
+            let out = layout
                 .tiles
                 .par_iter()
                 .zip(scratch.par_iter_mut())
@@ -358,8 +360,9 @@ pub fn render(
                     let mut sampler = base_sampler.clone();
                     camera_pass::trace_tile(ctx_ref, iter, tile, ti as u32, &mut sampler, sc, p, v)
                 })
-                .sum();
-            report.visible_points = found;
+                .reduce(TileOutput::default, TileOutput::merge);
+            report.visible_points = out.visible_points;
+            tiles_out = out;
         }
         let t1 = Instant::now();
         report.times.camera += t1 - t0;
@@ -411,6 +414,7 @@ pub fn render(
                     (0..n_chunks)
                         .into_par_iter()
                         .map(|c| {
+                            let _flush = fpenv::FlushDenormals::new();
                             let mut s = PhotonStats::default();
                             let lo = c * PHOTON_CHUNK as u64;
                             let hi = (lo + PHOTON_CHUNK as u64).min(photons_per_iteration);
@@ -458,24 +462,16 @@ pub fn render(
                 (stats, t2)
             }
             DepositMode::Gather => {
-                let shape = grid::GridShape::new(n_pixels, &points);
+                // The camera pass measured the bounds, unless the radius changed since.
+                let shape = if iter == 0 && opts.auto_radius {
+                    grid::GridShape::new(n_pixels, &points)
+                } else {
+                    grid::GridShape::from_bounds(n_pixels, tiles_out.bounds, tiles_out.max_radius)
+                };
                 let t2 = Instant::now();
                 report.times.grid += t2 - t1;
                 let mut stats = PhotonStats::default();
                 if let Some(shape) = shape {
-                    if report.visible_points > 0 {
-                        let cells: u64 = (0..n_pixels)
-                            .into_par_iter()
-                            .with_min_len(4096)
-                            .filter_map(points)
-                            .map(|(p, r)| {
-                                let (lo, hi) = shape.cell_range(p, r);
-                                (0..3).map(|i| (hi[i] - lo[i] + 1) as u64).product::<u64>()
-                            })
-                            .sum();
-                        report.cells_per_visible_point =
-                            cells as f64 / report.visible_points as f64;
-                    }
                     let ctx_ref = &ctx;
                     let mut batch_start = 0u64;
                     while batch_start < photons_per_iteration {
@@ -484,6 +480,7 @@ pub fn render(
                         let traced: Vec<(Vec<gather::PhotonHit>, PhotonStats)> = (0..n_chunks)
                             .into_par_iter()
                             .map(|c| {
+                                let _flush = fpenv::FlushDenormals::new();
                                 let mut s = PhotonStats::default();
                                 let lo = batch_start + c * PHOTON_CHUNK as u64;
                                 let hi = (lo + PHOTON_CHUNK as u64).min(batch_end);
@@ -515,6 +512,11 @@ pub fn render(
                         let g = gather::gather_all(&shape, &bins, &vps, &lobes, &radii, &mut accum);
                         stats.checks += g.checks;
                         stats.deposits += g.deposits;
+                        if batch_start == 0 && report.visible_points > 0 {
+                            // Every batch visits the same cells.
+                            report.cells_per_visible_point =
+                                g.cells as f64 / report.visible_points as f64;
+                        }
                         batch_start = batch_end;
                     }
                 }

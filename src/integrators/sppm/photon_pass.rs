@@ -21,6 +21,8 @@ pub struct PhotonStats {
     pub checks: u64,
     /// deposits (visible points within their radius)
     pub deposits: u64,
+    /// grid cells the visible points' boxes cover, summed (gathering only)
+    pub cells: u64,
 }
 
 impl PhotonStats {
@@ -30,6 +32,7 @@ impl PhotonStats {
         self.lookups += o.lookups;
         self.checks += o.checks;
         self.deposits += o.deposits;
+        self.cells += o.cells;
         self
     }
 }
