@@ -47,6 +47,42 @@ pub struct Camera {
     pub dy_camera: Vec3,
     /// the lens system of a realistic camera
     pub lens_system: Option<Box<realistic::RealisticCamera>>,
+    /// pinhole perspective rays in closed form (computed at construction: the fields above
+    /// are not to be changed afterwards)
+    pinhole: Option<Pinhole>,
+}
+
+/// A pinhole perspective camera's rays: raster (x, y) has world direction
+/// normalize(c + x·dx + y·dy) from the origin `o`. The raster-to-camera projection maps the
+/// film plane affinely to the near plane, and normalising commutes with the camera-to-world
+/// rotation, so this is the same ray as the general path up to float rounding.
+#[derive(Clone, Copy, Debug)]
+struct Pinhole {
+    o: Vec3,
+    c: Vec3,
+    dx: Vec3,
+    dy: Vec3,
+}
+
+impl Pinhole {
+    fn new(raster_to_camera: &Transform, camera_to_world: &Transform) -> Option<Pinhole> {
+        // Homogeneous raster-to-camera rows applied to (x, y, 0, 1), then the direction's
+        // world-space images.
+        let m = raster_to_camera.m;
+        let w = |x: f64, y: f64| m[3][0] * x + m[3][1] * y + m[3][3];
+        // The homogeneous weight must be a positive constant over the film plane.
+        if m[3][0] != 0.0 || m[3][1] != 0.0 || !(w(0.0, 0.0) > 0.0) {
+            return None;
+        }
+        let col = |j: usize| vec3(m[0][j] as f32, m[1][j] as f32, m[2][j] as f32);
+        let to_world = |v: Vec3| camera_to_world.vector(v);
+        Some(Pinhole {
+            o: camera_to_world.point(Vec3::ZERO),
+            c: to_world(col(3)),
+            dx: to_world(col(0)),
+            dy: to_world(col(1)),
+        })
+    }
 }
 
 /// A camera ray with its one-pixel offsets for texture filtering.
@@ -98,6 +134,12 @@ impl Camera {
         let o = at(c);
         let dx_camera = at(c + vec3(1.0, 0.0, 0.0)) - o;
         let dy_camera = at(c + vec3(0.0, 1.0, 0.0)) - o;
+        let pinhole = match projection {
+            Projection::Perspective if lens_radius == 0.0 => {
+                Pinhole::new(&raster_to_camera, &camera_to_world)
+            }
+            _ => None,
+        };
         Some(Camera {
             projection,
             camera_to_world,
@@ -108,6 +150,7 @@ impl Camera {
             dx_camera,
             dy_camera,
             lens_system: None,
+            pinhole,
         })
     }
 
@@ -191,6 +234,15 @@ impl Camera {
     /// lens sample, without the one-pixel offsets.
     #[inline]
     pub fn generate_ray_main(&self, p_film: Vec2, lens: [f32; 2]) -> Ray {
+        if let Some(ph) = &self.pinhole {
+            let d = ph.c + ph.dx * p_film.x + ph.dy * p_film.y;
+            return Ray::new(ph.o, d.normalize(), f32::INFINITY);
+        }
+        self.generate_ray_general(p_film, lens)
+    }
+
+    /// [`Self::generate_ray_main`] through the raster-to-camera and camera-to-world transforms.
+    fn generate_ray_general(&self, p_film: Vec2, lens: [f32; 2]) -> Ray {
         let c2w = &self.camera_to_world;
         let r = self.camera_space_ray(p_film, lens);
         Ray::new(c2w.point(r.o), c2w.vector(r.d).normalize(), r.t_max)
@@ -250,6 +302,56 @@ mod tests {
         let right = cam.generate_ray(vec2(200.0, 50.0), [0.5, 0.5]).ray;
         assert!((right.d.x / right.d.z - 2.0).abs() < 1e-4);
         assert!(top.d.y > 0.0);
+    }
+
+    #[test]
+    fn pinhole_rays_match_the_transform_path() {
+        let c2w = Transform::look_at([400.0, 20.0, 30.0], [0.0, 63.0, -110.0], [0.0, 0.0, 1.0])
+            .unwrap()
+            .inverse()
+            * Transform::scale(-1.0, 1.0, 1.0).unwrap();
+        let cam = Camera::new(
+            Projection::Perspective,
+            c2w,
+            [700, 500],
+            Camera::default_screen(1.4),
+            39.0,
+            0.0,
+            1e6,
+        )
+        .unwrap();
+        assert!(cam.pinhole.is_some());
+        let mut rng = crate::sampling::Rng::new(3);
+        for _ in 0..1000 {
+            let p = vec2(rng.uniform() * 700.0, rng.uniform() * 500.0);
+            let fast = cam.generate_ray_main(p, [0.5, 0.5]);
+            let slow = cam.generate_ray_general(p, [0.5, 0.5]);
+            assert!(
+                (fast.o - slow.o).length() < 1e-4,
+                "{:?} {:?}",
+                fast.o,
+                slow.o
+            );
+            assert!(
+                (fast.d - slow.d).length() < 1e-5,
+                "{:?} {:?}",
+                fast.d,
+                slow.d
+            );
+            assert!((fast.d.length() - 1.0).abs() < 1e-6);
+        }
+        // A thin lens needs the general path.
+        let lens = Camera::new(
+            Projection::Perspective,
+            c2w,
+            [70, 50],
+            Camera::default_screen(1.4),
+            39.0,
+            0.5,
+            10.0,
+        )
+        .unwrap();
+        assert!(lens.pinhole.is_none());
     }
 
     #[test]

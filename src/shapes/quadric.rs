@@ -4,7 +4,9 @@
 
 use super::{SurfaceInteraction, NONE};
 use crate::geometry::{gamma, vec2, vec3, Ray, Transform, Vec3, PI};
-use crate::sampling::{concentric_sample_disk, uniform_cone_pdf, uniform_sample_cone};
+use crate::sampling::{
+    concentric_sample_disk, uniform_cone_pdf, uniform_sample_cone, uniform_sample_sphere,
+};
 
 /// The kind of quadric and its parameters (object space).
 #[derive(Clone, Copy, Debug)]
@@ -71,6 +73,9 @@ pub struct Quadric {
     pub scale: f32,
     /// alpha texture (float), or [`NONE`]
     pub alpha: u32,
+    /// world centre and radius of a full sphere under a similarity transform (derived at
+    /// construction from the fields above)
+    world_sphere: Option<(Vec3, f32)>,
 }
 
 /// A sampled point on a shape: position, error bound, oriented normal, and density
@@ -279,7 +284,7 @@ impl Quadric {
             && dot(0, 2).abs() <= tol
             && dot(1, 2).abs() <= tol
             && m[3] == [0.0, 0.0, 0.0, 1.0];
-        Quadric {
+        let mut q = Quadric {
             kind,
             world_to_object: object_to_world.inverse(),
             flip_normals: reverse_orientation ^ object_to_world.swaps_handedness(),
@@ -287,7 +292,10 @@ impl Quadric {
             similarity,
             scale: sx as f32,
             alpha,
-        }
+            world_sphere: None,
+        };
+        q.world_sphere = q.full_sphere_in_world();
+        q
     }
 
     /// World-space bounds.
@@ -704,6 +712,18 @@ impl Quadric {
 
     /// A point sampled uniformly by object-space area; the pdf is per world-space area.
     pub fn sample_area(&self, u: [f32; 2]) -> ShapeSample {
+        if let Some((center, radius)) = self.world_sphere {
+            // A uniform point on the world sphere (a similarity maps uniform to uniform).
+            let d = uniform_sample_sphere(u);
+            let offset = d * radius;
+            let area = 4.0 * PI * radius * radius;
+            return ShapeSample {
+                p: center + offset,
+                p_error: (center.abs() + offset.abs()) * gamma(6),
+                n: if self.flip_normals { -d } else { d },
+                pdf: if area > 0.0 { 1.0 / area } else { 0.0 },
+            };
+        }
         let (po, dpdu, dpdv) = match self.kind {
             QuadricKind::Sphere {
                 radius,
@@ -852,7 +872,12 @@ impl Quadric {
     }
 
     /// The world centre and radius when this is a full sphere under a similarity transform.
+    #[inline]
     fn cone_sphere(&self) -> Option<(Vec3, f32)> {
+        self.world_sphere
+    }
+
+    fn full_sphere_in_world(&self) -> Option<(Vec3, f32)> {
         if let QuadricKind::Sphere {
             radius,
             z_min,
@@ -993,5 +1018,33 @@ mod tests {
         );
         assert!((d.area() - 3.0 * PI).abs() < 1e-3);
         assert!((d.sample_area([0.2, 0.9]).pdf - 1.0 / (3.0 * PI)).abs() < 1e-5);
+    }
+
+    #[test]
+    fn full_sphere_area_samples_are_uniform_on_the_world_sphere() {
+        let c = vec3(150.0, 120.0, 20.0);
+        let t = Transform::translate(c)
+            * Transform::rotate(40.0, [1.0, 1.0, 0.0]).unwrap()
+            * Transform::scale(3.0, 3.0, 3.0).unwrap();
+        for reverse in [false, true] {
+            let s = Quadric::new(QuadricKind::sphere(1.0, -1.0, 1.0, 360.0), t, reverse, NONE);
+            let mut rng = crate::sampling::Rng::new(11);
+            let n = 20000;
+            let (mut mean, mut zz) = (Vec3::ZERO, 0.0f64);
+            for _ in 0..n {
+                let smp = s.sample_area(rng.uniform2());
+                let d = (smp.p - c) / 3.0;
+                assert!((d.length() - 1.0).abs() < 1e-5);
+                assert!(smp.p_error.x >= 0.0 && smp.p_error.max_component() < 1e-3);
+                let outward = smp.n.dot(d);
+                assert!((outward - if reverse { -1.0 } else { 1.0 }).abs() < 1e-4);
+                assert!((smp.pdf - 1.0 / (36.0 * PI)).abs() < 1e-7);
+                mean += d / n as f32;
+                zz += (d.z * d.z) as f64 / n as f64;
+            }
+            // Uniform on the sphere: zero mean, E[z²] = 1/3 (standard errors ~0.004, 0.002).
+            assert!(mean.length() < 0.03, "{mean:?}");
+            assert!((zz - 1.0 / 3.0).abs() < 0.01, "{zz}");
+        }
     }
 }

@@ -113,7 +113,7 @@ pub fn trace_photon(
     let light = &scene.lights[light_idx];
     let u1 = [ri(1), ri(2)];
     let u2 = [ri(3), ri(4)];
-    let _time = ri(5);
+    // Dimension 5 is the (unused) time sample.
     let mut dim = 6usize;
     let Some(le) = light.sample_le(&scene.geometry, u1, u2) else {
         return;
