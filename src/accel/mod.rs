@@ -605,7 +605,7 @@ impl Geometry {
         };
         if let Some(inst) = inst {
             si = transform_interaction(&inst.instance_to_world, &si);
-            si.wo = -ray.d.normalize();
+            si.wo = -ray.d.normalize_near_unit();
         }
         si.material = info.material;
         si.area_light = info.area_light;

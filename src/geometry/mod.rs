@@ -241,15 +241,42 @@ pub fn offset_ray_origin(p: Vec3, p_err: Vec3, n: Vec3, w: Vec3) -> Vec3 {
     if w.dot(n) < 0.0 {
         offset = -offset;
     }
-    let mut po = p + offset;
-    for i in 0..3 {
-        if offset[i] > 0.0 {
-            po[i] = next_float_up(po[i]);
-        } else if offset[i] < 0.0 {
-            po[i] = next_float_down(po[i]);
-        }
+    let po = p + offset;
+    vec3(
+        round_away(po.x, offset.x),
+        round_away(po.y, offset.y),
+        round_away(po.z, offset.z),
+    )
+}
+
+/// `next_float_up(v)` when `dir > 0`, `next_float_down(v)` when `dir < 0`, else `v`; without
+/// data-dependent branches (the sign of an offset is as good as random, and mispredicted
+/// branches cost more than the arithmetic).
+#[inline(always)]
+fn round_away(v: f32, dir: f32) -> f32 {
+    let bits = v.to_bits();
+    let mag = bits & 0x7fff_ffff;
+    let v_neg = bits >> 31;
+    let down = (dir < 0.0) as u32;
+    // Towards the side of v's own sign the magnitude grows (bits + 1), otherwise it shrinks.
+    let stepped = if v_neg == down {
+        bits.wrapping_add(1)
+    } else {
+        bits.wrapping_sub(1)
+    };
+    // ±0 steps to the smallest subnormal of the direction's sign; an infinity in the
+    // direction of the step stays.
+    let stepped = if mag == 0 { 1 | (down << 31) } else { stepped };
+    let stepped = if mag == 0x7f80_0000 && v_neg == down {
+        bits
+    } else {
+        stepped
+    };
+    if dir != 0.0 {
+        f32::from_bits(stepped)
+    } else {
+        v
     }
-    po
 }
 
 /// The smallest relative scale of the shadow-ray end shortening.
@@ -282,6 +309,43 @@ pub fn spherical_phi(v: Vec3) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn round_away_matches_next_float_up_and_down() {
+        let mut rng = crate::sampling::Rng::new(17);
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
+            f32::from_bits(1),
+            f32::from_bits(0x8000_0001),
+            f32::MAX,
+            -f32::MAX,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        for _ in 0..10000 {
+            let e = (rng.uniform() * 80.0 - 40.0) as i32;
+            let s = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
+            values.push(s * rng.uniform() * 2f32.powi(e));
+        }
+        for &v in &values {
+            for dir in [1.0, -1.0, 0.0, -0.0, 1e-30, -1e-30] {
+                let want = if dir > 0.0 {
+                    next_float_up(v)
+                } else if dir < 0.0 {
+                    next_float_down(v)
+                } else {
+                    v
+                };
+                let got = round_away(v, dir);
+                assert_eq!(got.to_bits(), want.to_bits(), "v {v:e} dir {dir}");
+            }
+        }
+    }
 
     #[test]
     fn next_float() {

@@ -93,6 +93,18 @@ impl Vec3 {
     pub fn length(self) -> f32 {
         self.length_squared().sqrt()
     }
+    /// [`Self::normalize`], skipping the square root and division for vectors whose length
+    /// is 1 to within float rounding (ray directions mostly are).
+    #[inline(always)]
+    pub fn normalize_near_unit(self) -> Vec3 {
+        let l2 = self.length_squared();
+        if (l2 - 1.0).abs() <= 4.0 * f32::EPSILON {
+            self
+        } else {
+            self.normalize()
+        }
+    }
+
     /// Unit vector in the same direction (the zero vector stays zero).
     #[inline(always)]
     pub fn normalize(self) -> Vec3 {

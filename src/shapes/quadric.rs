@@ -350,7 +350,9 @@ impl Quadric {
         (o, d)
     }
 
-    fn object_hit(&self, ray: &Ray) -> Option<ObjHit> {
+    /// The closest object-space hit; with `detail` false only `t` is meaningful for a full
+    /// sphere (its point and φ are not needed to accept the hit).
+    fn object_hit(&self, ray: &Ray, detail: bool) -> Option<ObjHit> {
         let (o, d) = self.ray_to_object(ray);
         let t_max = ray.t_max as f64;
         let at = |t: f64| [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
@@ -379,6 +381,13 @@ impl Quadric {
                 for t in [t0, t1] {
                     if t <= 0.0 || t >= t_max {
                         continue;
+                    }
+                    if full && !detail {
+                        return Some(ObjHit {
+                            t,
+                            p: [0.0; 3],
+                            phi: 0.0,
+                        });
                     }
                     let mut p = at(t);
                     let len = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
@@ -466,7 +475,7 @@ impl Quadric {
     /// Closest hit parameter t in (0, ray.t_max), if any.
     #[inline]
     pub fn intersect_t(&self, ray: &Ray) -> Option<f32> {
-        self.object_hit(ray).map(|h| h.t as f32)
+        self.object_hit(ray, false).map(|h| h.t as f32)
     }
 
     /// The object-space point, ∂p/∂u and ∂p/∂v at parameters (u, v) ∈ [0,1]².
@@ -630,7 +639,7 @@ impl Quadric {
         let mut r = *ray;
         // Re-run the object test with a slightly larger t_max so the same root is found.
         r.t_max = crate::geometry::next_float_up(t.max(0.0)) * (1.0 + 4.0 * f32::EPSILON);
-        let h = self.object_hit(&r)?;
+        let h = self.object_hit(&r, true)?;
         let (uv, dpdu, dpdv, dndu, dndv) = self.local_geometry(h.p, h.phi);
         let po = vec3(h.p[0] as f32, h.p[1] as f32, h.p[2] as f32);
         let err_o = self.object_error(po);
@@ -670,7 +679,7 @@ impl Quadric {
             shading_dpdv: dpdv_w,
             dndu: o2w.normal(dndu),
             dndv: o2w.normal(dndv),
-            wo: -ray.d.normalize(),
+            wo: -ray.d.normalize_near_unit(),
             material: NONE,
             area_light: NONE,
         })

@@ -189,12 +189,14 @@ impl TriangleMesh {
             dpdu,
             dpdv,
             ns,
-            ss: ss.normalize(),
+            // Unit already: the cross product of orthogonal unit vectors (or a
+            // coordinate-system axis).
+            ss,
             shading_dpdu,
             shading_dpdv,
             dndu,
             dndv,
-            wo: -ray.d.normalize(),
+            wo: -ray.d.normalize_near_unit(),
             material: NONE,
             area_light: NONE,
         }
