@@ -7,6 +7,7 @@
 //! [`Bvh::build`] returns and supplies the primitive test as a closure, which is
 //! monomorphised into the traversal loop (no dynamic dispatch).
 
+use crate::geometry::simd::F4;
 use crate::geometry::{gamma, Bounds3, Vec3};
 
 const N_BINS: usize = 16;
@@ -125,24 +126,6 @@ fn widen(nodes: &[Node]) -> Vec<Node4> {
     wide
 }
 
-#[inline(always)]
-fn fmin(a: f32, b: f32) -> f32 {
-    if a < b {
-        a
-    } else {
-        b
-    }
-}
-
-#[inline(always)]
-fn fmax(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
-    }
-}
-
 #[derive(Clone, Copy)]
 struct PrimRef {
     bounds: Bounds3,
@@ -197,31 +180,24 @@ impl RayBoxes {
     /// Entry distances into the four boxes of `n` and the mask of boxes hit within t_max.
     #[inline(always)]
     fn hit4(&self, n: &Node4, t_max: f32) -> ([f32; 4], u32) {
-        let scale = 1.0 + 2.0 * gamma(3);
+        let scale = F4::splat(1.0 + 2.0 * gamma(3));
         let o = [self.o.x, self.o.y, self.o.z];
         let inv = [self.inv_d.x, self.inv_d.y, self.inv_d.z];
-        let mut t0 = [0.0f32; 4];
-        let mut t1 = [t_max; 4];
+        let mut t0 = F4::splat(0.0);
+        let mut t1 = F4::splat(t_max);
         for a in 0..3 {
             let (near, far) = if self.neg[a] {
                 (&n.hi[a], &n.lo[a])
             } else {
                 (&n.lo[a], &n.hi[a])
             };
-            for j in 0..4 {
-                let tn = (near[j] - o[a]) * inv[a];
-                let tf = (far[j] - o[a]) * inv[a] * scale;
-                t0[j] = fmax(t0[j], tn);
-                t1[j] = fmin(t1[j], tf);
-            }
+            let (oa, ia) = (F4::splat(o[a]), F4::splat(inv[a]));
+            let tn = (F4::load(near) - oa) * ia;
+            let tf = (F4::load(far) - oa) * ia * scale;
+            t0 = t0.max(tn);
+            t1 = t1.min(tf);
         }
-        let mut mask = 0u32;
-        for j in 0..4 {
-            if t0[j] <= t1[j] {
-                mask |= 1 << j;
-            }
-        }
-        (t0, mask)
+        (t0.to_array(), t0.le(t1).bits())
     }
 }
 

@@ -11,7 +11,7 @@ pub use bvh::{Bvh, RayBoxes};
 
 use crate::geometry::{Bounds3, Ray, Transform, Vec3};
 use crate::shapes::{
-    intersect_triangle, tri4_candidates, Quadric, RayShear, SurfaceInteraction, Tri4, TriangleMesh,
+    intersect_triangle, tri4_intersect, Quadric, RayShear, SurfaceInteraction, Tri4, TriangleMesh,
     NONE,
 };
 
@@ -344,14 +344,20 @@ impl Geometry {
                 let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
                 let mut found = false;
                 for pk in &set.tri4[packets] {
-                    let mut m = tri4_candidates(ray.o, &sh, *t_max, pk);
+                    let h = tri4_intersect(ray.o, &sh, *t_max, pk);
+                    let mut m = h.hit | h.fallback;
+                    // Lanes in order, as the scalar loop over the leaf would take them.
                     while m != 0 {
                         let j = m.trailing_zeros() as usize;
                         m &= m - 1;
-                        let [p0, p1, p2] = pk.triangle(j);
-                        if let Some((t, b0, b1, b2)) =
+                        let res = if h.hit & (1 << j) != 0 {
+                            h.within(j, *t_max)
+                                .then(|| (h.t[j], h.b[0][j], h.b[1][j], h.b[2][j]))
+                        } else {
+                            let [p0, p1, p2] = pk.triangle(j);
                             intersect_triangle(ray.o, &sh, *t_max, p0, p1, p2)
-                        {
+                        };
+                        if let Some((t, b0, b1, b2)) = res {
                             *t_max = t;
                             *hit = Hit {
                                 t,
@@ -503,7 +509,11 @@ impl Geometry {
                 if count & PACKET_LEAF != 0 {
                     let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
                     return set.tri4[packets].iter().any(|pk| {
-                        let mut m = tri4_candidates(ray.o, &sh, t_max, pk);
+                        let h = tri4_intersect(ray.o, &sh, t_max, pk);
+                        if h.hit != 0 {
+                            return true;
+                        }
+                        let mut m = h.fallback;
                         while m != 0 {
                             let j = m.trailing_zeros() as usize;
                             m &= m - 1;

@@ -3,6 +3,7 @@
 //! Wald 2013) so that rays never slip between triangles sharing an edge.
 
 use super::{SurfaceInteraction, NONE};
+use crate::geometry::simd::F4;
 use crate::geometry::{coordinate_system, gamma, vec2, Ray, Vec2, Vec3};
 use crate::sampling::uniform_sample_triangle;
 
@@ -357,71 +358,114 @@ impl Tri4 {
     }
 }
 
-/// [`intersect_triangle`] on four triangles at once: the mask of lanes that may hit within
-/// (0, t_max). Every lane the scalar test accepts is in the mask (the arithmetic is the same,
-/// lane by lane); lanes that need the scalar test's double-precision edge fallback are included
-/// too, so the caller confirms each candidate with [`intersect_triangle`] (which also gives the
-/// barycentrics). Most rays hit no triangle of a leaf, and those are settled here.
+/// The watertight test of [`intersect_triangle`] on the four lanes of a [`Tri4`] at once.
+///
+/// Every lane computes the same float operations in the same order as the scalar test, so a
+/// lane in `hit` is exactly a scalar hit (with the same t and barycentrics) against `t_max`;
+/// lanes in `fallback` have an edge function of exactly zero, which the scalar test
+/// re-evaluates in double precision, so the caller runs the scalar test on those.
 #[inline(always)]
-pub fn tri4_candidates(o: Vec3, sh: &RayShear, t_max: f32, tri: &Tri4) -> u32 {
+pub fn tri4_intersect(o: Vec3, sh: &RayShear, t_max: f32, tri: &Tri4) -> Tri4Hits {
     let oo = [o.x, o.y, o.z];
     let (kx, ky, kz) = (sh.kx, sh.ky, sh.kz);
-    let (ox, oy, oz) = (oo[kx], oo[ky], oo[kz]);
+    let (ox, oy, oz) = (F4::splat(oo[kx]), F4::splat(oo[ky]), F4::splat(oo[kz]));
+    let (sx, sy, sz) = (F4::splat(sh.sx), F4::splat(sh.sy), F4::splat(sh.sz));
     let [v0, v1, v2] = &tri.v;
-    let mut out = [false; 4];
-    for j in 0..4 {
-        let az = v0[kz][j] - oz;
-        let bz = v1[kz][j] - oz;
-        let cz = v2[kz][j] - oz;
-        let ax = (v0[kx][j] - ox) + sh.sx * az;
-        let ay = (v0[ky][j] - oy) + sh.sy * az;
-        let bx = (v1[kx][j] - ox) + sh.sx * bz;
-        let by = (v1[ky][j] - oy) + sh.sy * bz;
-        let cx = (v2[kx][j] - ox) + sh.sx * cz;
-        let cy = (v2[ky][j] - oy) + sh.sy * cz;
-        let e0 = bx * cy - by * cx;
-        let e1 = cx * ay - cy * ax;
-        let e2 = ax * by - ay * bx;
-        let fallback = (e0 == 0.0) | (e1 == 0.0) | (e2 == 0.0);
-        let mixed = ((e0 < 0.0) | (e1 < 0.0) | (e2 < 0.0)) & ((e0 > 0.0) | (e1 > 0.0) | (e2 > 0.0));
-        let det = e0 + e1 + e2;
-        let az = az * sh.sz;
-        let bz = bz * sh.sz;
-        let cz = cz * sh.sz;
-        let t_scaled = e0 * az + e1 * bz + e2 * cz;
-        let lim = t_max * det;
-        let neg_bad = (det < 0.0) & ((t_scaled >= 0.0) | (t_scaled < lim));
-        let pos_bad = (det > 0.0) & ((t_scaled <= 0.0) | (t_scaled > lim));
-        let inv_det = 1.0 / det;
-        let t = t_scaled * inv_det;
-        let max_zt = fmax(fmax(az.abs(), bz.abs()), cz.abs());
-        let delta_z = gamma(3) * max_zt;
-        let max_xt = fmax(fmax(ax.abs(), bx.abs()), cx.abs());
-        let max_yt = fmax(fmax(ay.abs(), by.abs()), cy.abs());
-        let delta_x = gamma(5) * (max_xt + max_zt);
-        let delta_y = gamma(5) * (max_yt + max_zt);
-        let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
-        let max_e = fmax(fmax(e0.abs(), e1.abs()), e2.abs());
-        let delta_t =
-            3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
-        let near = t <= delta_t;
-        let hit = !(mixed | (det == 0.0) | neg_bad | pos_bad | near);
-        out[j] = fallback | hit;
+    let az = F4::load(&v0[kz]) - oz;
+    let bz = F4::load(&v1[kz]) - oz;
+    let cz = F4::load(&v2[kz]) - oz;
+    let ax = (F4::load(&v0[kx]) - ox) + sx * az;
+    let ay = (F4::load(&v0[ky]) - oy) + sy * az;
+    let bx = (F4::load(&v1[kx]) - ox) + sx * bz;
+    let by = (F4::load(&v1[ky]) - oy) + sy * bz;
+    let cx = (F4::load(&v2[kx]) - ox) + sx * cz;
+    let cy = (F4::load(&v2[ky]) - oy) + sy * cz;
+    let e0 = bx * cy - by * cx;
+    let e1 = cx * ay - cy * ax;
+    let e2 = ax * by - ay * bx;
+    let zero = F4::splat(0.0);
+    let fallback = e0.eq(zero) | e1.eq(zero) | e2.eq(zero);
+    let mixed =
+        (e0.lt(zero) | e1.lt(zero) | e2.lt(zero)) & (zero.lt(e0) | zero.lt(e1) | zero.lt(e2));
+    let det = e0 + e1 + e2;
+    let az = az * sz;
+    let bz = bz * sz;
+    let cz = cz * sz;
+    let t_scaled = e0 * az + e1 * bz + e2 * cz;
+    let lim = F4::splat(t_max) * det;
+    let neg = det.lt(zero);
+    let pos = zero.lt(det);
+    // det < 0: reject t_scaled >= 0 or t_scaled < lim; det > 0: reject t_scaled <= 0 or > lim.
+    let neg_bad = neg & (zero.le(t_scaled) | t_scaled.lt(lim));
+    let pos_bad = pos & (t_scaled.le(zero) | lim.lt(t_scaled));
+    let inv_det = F4::splat(1.0) / det;
+    let t = t_scaled * inv_det;
+    let max_zt = az.abs().max(bz.abs()).max(cz.abs());
+    let delta_z = F4::splat(gamma(3)) * max_zt;
+    let max_xt = ax.abs().max(bx.abs()).max(cx.abs());
+    let max_yt = ay.abs().max(by.abs()).max(cy.abs());
+    let g5 = F4::splat(gamma(5));
+    let delta_x = g5 * (max_xt + max_zt);
+    let delta_y = g5 * (max_yt + max_zt);
+    let delta_e = F4::splat(2.0)
+        * (F4::splat(gamma(2)) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+    let max_e = e0.abs().max(e1.abs()).max(e2.abs());
+    let delta_t = F4::splat(3.0)
+        * (F4::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
+        * inv_det.abs();
+    let near = t.le(delta_t);
+    let miss = mixed | det.eq(zero) | neg_bad | pos_bad | near;
+    let fallback = fallback.bits() & tri.lanes;
+    Tri4Hits {
+        hit: (!miss).bits() & tri.lanes & !fallback,
+        fallback,
+        t: t.to_array(),
+        t_scaled: t_scaled.to_array(),
+        det: det.to_array(),
+        b: [
+            (e0 * inv_det).to_array(),
+            (e1 * inv_det).to_array(),
+            (e2 * inv_det).to_array(),
+        ],
     }
-    let mut mask = 0;
-    for (j, &c) in out.iter().enumerate() {
-        mask |= (c as u32) << j;
-    }
-    mask & tri.lanes
 }
 
-#[inline(always)]
-fn fmax(a: f32, b: f32) -> f32 {
-    if a > b {
-        a
-    } else {
-        b
+/// The result of [`tri4_intersect`].
+#[derive(Clone, Copy, Debug)]
+pub struct Tri4Hits {
+    /// lanes that hit within the t_max given (bit j for lane j)
+    pub hit: u32,
+    /// lanes to decide with the scalar test
+    pub fallback: u32,
+    /// ray parameter per lane (meaningful in `hit` lanes)
+    pub t: [f32; 4],
+    /// t·det per lane, for re-checking a hit against a smaller t_max
+    pub t_scaled: [f32; 4],
+    /// the edge-function sum per lane
+    pub det: [f32; 4],
+    /// barycentrics `b[vertex][lane]`
+    pub b: [[f32; 4]; 3],
+}
+
+impl Tri4Hits {
+    /// Whether hit lane `j` is still within `t_max` (smaller than the one tested), decided as
+    /// the scalar test decides it.
+    #[inline(always)]
+    pub fn within(&self, j: usize, t_max: f32) -> bool {
+        let lim = t_max * self.det[j];
+        if self.det[j] > 0.0 {
+            !(self.t_scaled[j] > lim)
+        } else {
+            !(self.t_scaled[j] < lim)
+        }
     }
+}
+
+/// A superset of the lanes of a [`Tri4`] that [`intersect_triangle`] hits within `t_max`.
+#[inline]
+pub fn tri4_candidates(o: Vec3, sh: &RayShear, t_max: f32, tri: &Tri4) -> u32 {
+    let h = tri4_intersect(o, sh, t_max, tri);
+    h.hit | h.fallback
 }
 
 #[cfg(test)]
@@ -489,6 +533,72 @@ mod tests {
                 .count();
             assert!(hits >= 1, "ray through the shared edge slipped through");
         }
+    }
+
+    #[test]
+    fn tri4_hits_are_the_scalar_hits_bit_for_bit() {
+        let mut rng = Rng::new(7);
+        let mut v = |s: f32| {
+            vec3(
+                rng.uniform() * s - s / 2.0,
+                rng.uniform() * s - s / 2.0,
+                rng.uniform() * s - s / 2.0,
+            )
+        };
+        let (mut exact, mut fallbacks) = (0, 0);
+        for k in 0..20000 {
+            let a = v(2.0);
+            let mut tris: Vec<([Vec3; 3], u32)> =
+                (0..4).map(|j| ([a, v(2.0), v(2.0)], j)).collect();
+            if k % 7 == 0 {
+                // An axis-aligned triangle through the ray origin's plane: edge functions of
+                // exactly zero, decided by the scalar double-precision fallback.
+                let o = tris[0].0[0];
+                tris[1].0 = [o, o + vec3(1.0, 0.0, 0.0), o + vec3(0.0, 1.0, 0.0)];
+            }
+            let n = 1 + k % 4;
+            let pk = Tri4::pack(&tris[..n]);
+            let o = if k % 7 == 0 {
+                tris[0].0[0] - vec3(0.0, 0.0, 1.0)
+            } else {
+                v(8.0)
+            };
+            let d = if k % 7 == 0 {
+                vec3(0.0, 0.0, 1.0)
+            } else {
+                a + v(1.0) - o
+            };
+            let sh = RayShear::new(d);
+            let t_max = if k % 3 == 0 { f32::INFINITY } else { 1.0 };
+            let h = tri4_intersect(o, &sh, t_max, &pk);
+            assert_eq!((h.hit | h.fallback) & !pk.lanes, 0);
+            assert_eq!(h.hit & h.fallback, 0);
+            for (j, (p, _)) in tris[..n].iter().enumerate() {
+                let scalar = intersect_triangle(o, &sh, t_max, p[0], p[1], p[2]);
+                if h.fallback & (1 << j) != 0 {
+                    fallbacks += 1;
+                    continue;
+                }
+                match scalar {
+                    Some((t, b0, b1, b2)) => {
+                        exact += 1;
+                        assert!(h.hit & (1 << j) != 0, "lane {j} of case {k} missed");
+                        assert_eq!(t.to_bits(), h.t[j].to_bits());
+                        assert_eq!(
+                            [b0, b1, b2].map(f32::to_bits),
+                            [h.b[0][j], h.b[1][j], h.b[2][j]].map(f32::to_bits)
+                        );
+                        // A smaller t_max decides as the scalar test does.
+                        for shrink in [t, t * 0.999, t * 1.001] {
+                            let s = intersect_triangle(o, &sh, shrink, p[0], p[1], p[2]);
+                            assert_eq!(h.within(j, shrink), s.is_some(), "case {k} lane {j}");
+                        }
+                    }
+                    None => assert!(h.hit & (1 << j) == 0, "lane {j} of case {k} hit"),
+                }
+            }
+        }
+        assert!(exact > 1000 && fallbacks > 100, "{exact} {fallbacks}");
     }
 
     #[test]

@@ -44,6 +44,9 @@ pub struct PhotonBins {
     offsets: Vec<u32>,
     hits: Vec<PhotonHit>,
     cursor: Vec<u32>,
+    /// one bit per bucket: set when it holds a hit (a small table that stays in cache, so
+    /// that the many empty buckets a visible point's box covers cost no offset lookups)
+    occupied: Vec<u64>,
     /// 64 − log2(number of buckets)
     shift: u32,
 }
@@ -72,7 +75,12 @@ impl PhotonBins {
                 self.offsets[b + 1] += 1;
             }
         }
+        self.occupied.clear();
+        self.occupied.resize(n.div_ceil(64), 0);
         for i in 0..n {
+            if self.offsets[i + 1] != 0 {
+                self.occupied[i / 64] |= 1 << (i % 64);
+            }
             self.offsets[i + 1] += self.offsets[i];
         }
         let total = self.offsets[n] as usize;
@@ -101,6 +109,9 @@ impl PhotonBins {
     #[inline(always)]
     pub fn bucket(&self, cell: [i32; 3]) -> &[PhotonHit] {
         let b = self.bucket_index(cell);
+        if self.occupied[b / 64] & (1 << (b % 64)) == 0 {
+            return &[];
+        }
         &self.hits[self.offsets[b] as usize..self.offsets[b + 1] as usize]
     }
 }
