@@ -162,6 +162,9 @@ const TABLE_MAX_INDEX: u64 = 1 << 52;
 struct DigitTable {
     chunk: Vec<u16>,
     top: Vec<u32>,
+    /// the contribution of the zero digits above the most significant one, as a numerator:
+    /// `map(0) / (base - 1)`
+    tail: f64,
 }
 
 impl DigitTable {
@@ -183,7 +186,8 @@ impl DigitTable {
             chunk.push(full as u16);
             top.push(short as u32 | (nd << 16));
         }
-        DigitTable { chunk, top }
+        let tail = map(0) as f64 / (base - 1) as f64;
+        DigitTable { chunk, top, tail }
     }
 }
 
@@ -479,9 +483,7 @@ impl DigitPermutations {
     pub fn scrambled_radical_inverse(&self, dim: usize, a: u64) -> f32 {
         let d = dim % PRIME_TABLE_SIZE;
         if let (Some(t), true) = (self.tables.get(d), a < TABLE_MAX_INDEX) {
-            let perm0 = self.get(d).first().copied().unwrap_or(0);
-            let tail = f64::from(perm0) / f64::from(PRIMES[d] - 1);
-            return to_unit_f32(table_dispatch(d, t, a, tail));
+            return to_unit_f32(table_dispatch(d, t, a, t.tail));
         }
         scrambled_radical_inverse(dim, self.get(dim), a)
     }
