@@ -353,34 +353,6 @@ impl Quadric {
     /// The closest object-space hit; with `detail` false only `t` is meaningful for a full
     /// sphere (its point and φ are not needed to accept the hit).
     fn object_hit(&self, ray: &Ray, detail: bool) -> Option<ObjHit> {
-        if let (Some((c, rw)), false) = (self.world_sphere, detail) {
-            // A full sphere under a similarity: the same roots in world space, without the
-            // transform.
-            let o = [
-                ray.o.x as f64 - c.x as f64,
-                ray.o.y as f64 - c.y as f64,
-                ray.o.z as f64 - c.z as f64,
-            ];
-            let d = [ray.d.x as f64, ray.d.y as f64, ray.d.z as f64];
-            let r = rw as f64;
-            let a = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let b = 2.0 * (d[0] * o[0] + d[1] * o[1] + d[2] * o[2]);
-            let cc = o[0] * o[0] + o[1] * o[1] + o[2] * o[2] - r * r;
-            let (t0, t1) = quadratic(a, b, cc)?;
-            let t_max = ray.t_max as f64;
-            let t = if t0 > 0.0 && t0 < t_max {
-                t0
-            } else if t1 > 0.0 && t1 < t_max {
-                t1
-            } else {
-                return None;
-            };
-            return Some(ObjHit {
-                t,
-                p: [0.0; 3],
-                phi: 0.0,
-            });
-        }
         let (o, d) = self.ray_to_object(ray);
         let t_max = ray.t_max as f64;
         let at = |t: f64| [o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2]];
