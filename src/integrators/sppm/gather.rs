@@ -51,14 +51,20 @@ pub struct PhotonBins {
     shift: u32,
 }
 
-/// Bucket of a cell among `2^(64 - shift)`: Fibonacci hashing of §4.2's cell hash (the high
-/// bits of the product depend on every bit of the hash).
+/// §4.2's cell hash before the reduction to a table size.
 #[inline(always)]
-fn bucket_of(cell: [i32; 3], shift: u32) -> usize {
+fn cell_hash(cell: [i32; 3]) -> u64 {
     let x = (cell[0] as i64 as u64).wrapping_mul(73856093);
     let y = (cell[1] as i64 as u64).wrapping_mul(19349663);
     let z = (cell[2] as i64 as u64).wrapping_mul(83492791);
-    ((x ^ y ^ z).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> shift) as usize
+    x ^ y ^ z
+}
+
+/// Bucket of a cell hash among `2^(64 - shift)`: Fibonacci hashing (the high bits of the
+/// product depend on every bit of the hash).
+#[inline(always)]
+fn bucket_of(hash: u64, shift: u32) -> usize {
+    (hash.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> shift) as usize
 }
 
 impl PhotonBins {
@@ -102,13 +108,19 @@ impl PhotonBins {
     /// The bucket index of a cell.
     #[inline(always)]
     pub fn bucket_index(&self, cell: [i32; 3]) -> usize {
-        bucket_of(cell, self.shift)
+        bucket_of(cell_hash(cell), self.shift)
     }
 
     /// The hits binned with a cell's bucket (hits of other cells included).
     #[inline(always)]
     pub fn bucket(&self, cell: [i32; 3]) -> &[PhotonHit] {
-        let b = self.bucket_index(cell);
+        self.bucket_of_hash(cell_hash(cell))
+    }
+
+    /// [`Self::bucket`] for a cell's hash.
+    #[inline(always)]
+    pub fn bucket_of_hash(&self, hash: u64) -> &[PhotonHit] {
+        let b = bucket_of(hash, self.shift);
         if self.occupied[b / 64] & (1 << (b % 64)) == 0 {
             return &[];
         }
@@ -156,12 +168,20 @@ pub fn gather(
         mode: TransportMode::Radiance,
     };
     let mut sum_beta_reflect = Rgb::BLACK;
-    for z in lo[2]..=hi[2] {
-        for y in lo[1]..=hi[1] {
-            for x in lo[0]..=hi[0] {
-                let cell = [x, y, z];
-                let hits = bins.bucket(cell);
+    // The hash of §4.2 is an xor of per-axis products: hoist each axis's part out of the
+    // loops over the box's cells.
+    for z in lo[2]..hi[2] + 1 {
+        let hz = (z as i64 as u64).wrapping_mul(83492791);
+        for y in lo[1]..hi[1] + 1 {
+            let hyz = hz ^ (y as i64 as u64).wrapping_mul(19349663);
+            for x in lo[0]..hi[0] + 1 {
+                let h = hyz ^ (x as i64 as u64).wrapping_mul(73856093);
+                let hits = bins.bucket_of_hash(h);
+                if hits.is_empty() {
+                    continue;
+                }
                 stats.checks += hits.len() as u64;
+                let cell = [x, y, z];
                 for h in hits {
                     if h.cell != cell || h.p.distance_squared(vp.p) > r2 {
                         continue;
