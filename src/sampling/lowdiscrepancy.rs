@@ -165,6 +165,10 @@ struct DigitTable {
     /// the contribution of the zero digits above the most significant one, as a numerator:
     /// `map(0) / (base - 1)`
     tail: f64,
+    /// `base^k` for `k <= m`
+    pow_u: [u64; 13],
+    /// `pow_f64(base, n)` for the digit counts of indices below [`TABLE_MAX_INDEX`]
+    pow_f: [f64; 64],
 }
 
 impl DigitTable {
@@ -187,7 +191,15 @@ impl DigitTable {
             top.push(short as u32 | (nd << 16));
         }
         let tail = map(0) as f64 / (base - 1) as f64;
-        DigitTable { chunk, top, tail }
+        let pow_u = std::array::from_fn(|k| pow_u64(base, k as u32));
+        let pow_f = std::array::from_fn(|n| pow_f64(base as f64, n as u32));
+        DigitTable {
+            chunk,
+            top,
+            tail,
+            pow_u,
+            pow_f,
+        }
     }
 }
 
@@ -207,9 +219,11 @@ fn reverse_with_table(base: u64, t: &DigitTable, mut a: u64, tail: f64) -> f64 {
     }
     let top = t.top.get(a as usize).copied().unwrap_or(0);
     let nd = top >> 16;
-    reversed = reversed * pow_u64(base, nd) + u64::from(top & 0xffff);
+    let pu = t.pow_u.get(nd as usize).copied();
+    reversed = reversed * pu.unwrap_or_else(|| pow_u64(base, nd)) + u64::from(top & 0xffff);
     n += nd;
-    (reversed as f64 + tail) / pow_f64(base as f64, n)
+    let pf = t.pow_f.get(n as usize).copied();
+    (reversed as f64 + tail) / pf.unwrap_or_else(|| pow_f64(base as f64, n))
 }
 
 #[inline(always)]
