@@ -269,7 +269,7 @@ impl Lobe {
             Lobe::FresnelSpecular { .. } => REFLECTION | TRANSMISSION | SPECULAR,
             Lobe::MicrofacetReflection { .. } | Lobe::FresnelBlend { .. } => REFLECTION | GLOSSY,
             Lobe::MicrofacetTransmission { .. } => TRANSMISSION | GLOSSY,
-            Lobe::Disney(d) => ext::disney::DisneyBsdf::new(&d.params()).flags(),
+            Lobe::Disney(d) => disney_flags(d),
             Lobe::Hair { .. } | Lobe::Fourier { .. } => REFLECTION | TRANSMISSION | GLOSSY,
         }
     }
@@ -283,7 +283,17 @@ impl Lobe {
         )
     }
 
+    #[inline]
     fn ext_model(&self, mode: TransportMode) -> Option<ExtModel> {
+        if !self.is_composite() {
+            return None;
+        }
+        self.build_ext_model(mode)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn build_ext_model(&self, mode: TransportMode) -> Option<ExtModel> {
         match *self {
             Lobe::Disney(d) => Some(ExtModel::Disney(ext::disney::DisneyBsdf::with_mode(
                 &d.params(),
@@ -994,6 +1004,13 @@ impl BsdfRef<'_> {
             flags: s.flags,
         })
     }
+}
+
+/// Flags of a Disney lobe (its parameters decide which parts it has).
+#[cold]
+#[inline(never)]
+fn disney_flags(d: &DisneyLobe) -> u8 {
+    ext::disney::DisneyBsdf::new(&d.params()).flags()
 }
 
 #[cfg(test)]
