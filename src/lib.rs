@@ -1,6 +1,9 @@
 //! Caustica: a physically based renderer built around stochastic progressive photon
 //! mapping (SPPM), reading pbrt-v3 scene files.
 #![warn(missing_docs)]
+// Unsafe code is allowed in exactly two small modules, each with its SAFETY argument:
+// `geometry::simd` (SSE intrinsics for the four-wide box and triangle tests) and
+// `integrators::fpenv` (reading and setting the MXCSR denormal modes).
 #![deny(unsafe_code)]
 // `!(x > 0.0)` is deliberate: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
