@@ -851,72 +851,7 @@ mod tests {
         v
     }
 
-    // ---- special functions used by the chi-square test ----
-
-    /// ln Γ(x) for x > 0: recurrence up to x ≥ 20, then Stirling's series.
-    fn ln_gamma(mut x: f64) -> f64 {
-        let mut acc = 0.0;
-        while x < 20.0 {
-            acc -= x.ln();
-            x += 1.0;
-        }
-        let x2 = x * x;
-        let series = 1.0 / (12.0 * x) - 1.0 / (360.0 * x * x2) + 1.0 / (1260.0 * x * x2 * x2)
-            - 1.0 / (1680.0 * x * x2 * x2 * x2);
-        acc + (x - 0.5) * x.ln() - x + 0.5 * (2.0 * PI).ln() + series
-    }
-
-    /// Regularised upper incomplete gamma function Q(a, x) = Γ(a, x) / Γ(a).
-    fn gamma_q(a: f64, x: f64) -> f64 {
-        if x <= 0.0 {
-            return 1.0;
-        }
-        let log_prefactor = -x + a * x.ln() - ln_gamma(a);
-        if x < a + 1.0 {
-            // P(a, x) = e^{-x} x^a / Γ(a) · Σ_n x^n / (a (a+1) … (a+n)).
-            let mut term = 1.0 / a;
-            let mut sum = term;
-            let mut n = 1.0;
-            while n < 10_000.0 {
-                term *= x / (a + n);
-                sum += term;
-                if term.abs() < sum.abs() * 1e-16 {
-                    break;
-                }
-                n += 1.0;
-            }
-            1.0 - sum * log_prefactor.exp()
-        } else {
-            // Continued fraction for Q, evaluated with the modified Lentz
-            // method: Q = e^{-x} x^a / Γ(a) · 1/(x+1−a − 1(1−a)/(x+3−a − …)).
-            let tiny = 1e-300;
-            let mut b = x + 1.0 - a;
-            let mut c = 1.0 / tiny;
-            let mut d = 1.0 / b;
-            let mut h = d;
-            let mut i = 1.0;
-            while i < 10_000.0 {
-                let an = -i * (i - a);
-                b += 2.0;
-                d = an * d + b;
-                if d.abs() < tiny {
-                    d = tiny;
-                }
-                c = b + an / c;
-                if c.abs() < tiny {
-                    c = tiny;
-                }
-                d = 1.0 / d;
-                let del = d * c;
-                h *= del;
-                if (del - 1.0).abs() < 1e-16 {
-                    break;
-                }
-                i += 1.0;
-            }
-            log_prefactor.exp() * h
-        }
-    }
+    use crate::testutil::{gamma_q, ln_gamma};
 
     /// Upper tail probability of the chi-square distribution.
     fn chi_square_p_value(chi2: f64, dof: usize) -> f64 {

@@ -575,42 +575,12 @@ impl Geometry {
             }
             ShapeRef::Quadric(q) => {
                 let qd = &self.quadrics[q as usize];
-                qd.interaction(&local_ray, hit.t).unwrap_or_else(|| {
-                    // The refit missed by rounding: fall back to the ray point.
-                    let p = local_ray.at(hit.t);
-                    let n = (-local_ray.d).normalize();
-                    SurfaceInteraction {
-                        p,
-                        p_error: p.abs() * 1e-5,
-                        t: hit.t,
-                        n,
-                        ns: n,
-                        ss: crate::geometry::coordinate_system(n).0,
-                        wo: n,
-                        material: NONE,
-                        area_light: NONE,
-                        ..Default::default()
-                    }
-                })
+                qd.interaction(&local_ray, hit.t)
+                    .unwrap_or_else(|| ray_point_interaction(&local_ray, hit.t))
             }
             ShapeRef::Curve(c) => self.curves[c as usize]
                 .interaction(&local_ray, hit.t)
-                .unwrap_or_else(|| {
-                    let p = local_ray.at(hit.t);
-                    let n = (-local_ray.d).normalize();
-                    SurfaceInteraction {
-                        p,
-                        p_error: p.abs() * 1e-5,
-                        t: hit.t,
-                        n,
-                        ns: n,
-                        ss: crate::geometry::coordinate_system(n).0,
-                        wo: n,
-                        material: NONE,
-                        area_light: NONE,
-                        ..Default::default()
-                    }
-                }),
+                .unwrap_or_else(|| ray_point_interaction(&local_ray, hit.t)),
             ShapeRef::Instance(_) => unreachable!("instances are resolved during traversal"),
         };
         if let Some(inst) = inst {
@@ -621,6 +591,25 @@ impl Geometry {
         si.area_light = info.area_light;
         si.t = hit.t;
         si
+    }
+}
+
+/// The interaction at the ray point of a hit whose shape's refit missed by rounding (quadrics
+/// and curves re-derive the hit from the ray): facing the ray, with a loose error bound.
+fn ray_point_interaction(ray: &Ray, t: f32) -> SurfaceInteraction {
+    let p = ray.at(t);
+    let n = (-ray.d).normalize();
+    SurfaceInteraction {
+        p,
+        p_error: p.abs() * 1e-5,
+        t,
+        n,
+        ns: n,
+        ss: crate::geometry::coordinate_system(n).0,
+        wo: n,
+        material: NONE,
+        area_light: NONE,
+        ..Default::default()
     }
 }
 

@@ -55,6 +55,8 @@
 //! * Impossible focus settings are errors (pbrt-v3 warns); an aperture
 //!   diameter larger than the stop's is clamped silently.
 
+use crate::geometry::dvec::{add_scaled, dot, finite3, normalize, scale, sub, V3};
+
 /// Number of radial exit-pupil bounds computed for the film (as in pbrt-v3).
 const PUPIL_SEGMENTS: usize = 64;
 /// Grid resolution (per axis) used when sampling the rear plane for a bound.
@@ -69,37 +71,6 @@ const PUPIL_GROW_STEPS: usize = 8;
 const SEED_SCAN: usize = 64;
 /// Smallest accepted ray parameter of an intersection (metres).
 const T_EPS: f64 = 1e-12;
-
-type V3 = [f64; 3];
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn scale(a: V3, s: f64) -> V3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-
-fn add_scaled(a: V3, d: V3, t: f64) -> V3 {
-    [a[0] + d[0] * t, a[1] + d[1] * t, a[2] + d[2] * t]
-}
-
-fn normalize(a: V3) -> Option<V3> {
-    let len = dot(a, a).sqrt();
-    if len > 0.0 && len.is_finite() {
-        Some(scale(a, 1.0 / len))
-    } else {
-        None
-    }
-}
-
-fn is_finite3(a: V3) -> bool {
-    a.iter().all(|c| c.is_finite())
-}
 
 /// One interface of a lens system, in metres.
 ///
@@ -576,7 +547,7 @@ impl RealisticCamera {
         let aspect = resolution_f[1] / resolution_f[0];
         let width = (diagonal * diagonal / (1.0 + aspect * aspect)).sqrt();
         let film_size = [width, width * aspect];
-        if !(film_size[0] > 0.0 && film_size[1] > 0.0 && is_finite3([width, film_size[1], 0.0])) {
+        if !(film_size[0] > 0.0 && film_size[1] > 0.0 && finite3([width, film_size[1], 0.0])) {
             return Err("film extent is degenerate".to_string());
         }
 

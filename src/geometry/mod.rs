@@ -1,5 +1,6 @@
 //! Vectors, rays, bounds, transforms, shading frames and robust ray spawning.
 
+pub mod dvec;
 pub mod simd;
 mod transform;
 mod vector;

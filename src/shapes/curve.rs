@@ -38,9 +38,8 @@
 // Negated comparisons such as `!(x > 0.0)` are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use crate::geometry::dvec::{add, cross, dot, length, normalize, scale, sub, to32, to64, V3};
 use std::f64::consts::PI;
-
-type V3 = [f64; 3];
 
 /// Default value of pbrt-v3's `integer splitdepth` parameter.
 pub const DEFAULT_SPLIT_DEPTH: u32 = 3;
@@ -739,44 +738,8 @@ fn split_half(cp: &[V3; 4]) -> ([V3; 4], [V3; 4]) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Small vector helpers (f64)
+// Small helpers (the f64 vector ones are in `geometry::dvec`)
 
-fn to64(a: [f32; 3]) -> V3 {
-    [a[0] as f64, a[1] as f64, a[2] as f64]
-}
-fn to32(a: V3) -> [f32; 3] {
-    [a[0] as f32, a[1] as f32, a[2] as f32]
-}
-fn add(a: V3, b: V3) -> V3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn scale(a: V3, s: f64) -> V3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn length(a: V3) -> f64 {
-    dot(a, a).sqrt()
-}
-fn normalize(a: V3) -> Option<V3> {
-    let l = length(a);
-    if l > 0.0 && l.is_finite() {
-        Some(scale(a, 1.0 / l))
-    } else {
-        None
-    }
-}
 fn lerp(t: f64, a: f64, b: f64) -> f64 {
     (1.0 - t) * a + t * b
 }

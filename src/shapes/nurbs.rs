@@ -9,6 +9,8 @@
 // Negated comparisons such as `!(x > 0.0)` are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use crate::geometry::dvec::{cross, dot, sub, to64};
+
 /// A triangle mesh in object space.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Mesh {
@@ -421,23 +423,6 @@ impl Basis {
         }
         Eval { t, first, n, d }
     }
-}
-
-fn to64(a: [f32; 3]) -> [f64; 3] {
-    [a[0] as f64, a[1] as f64, a[2] as f64]
-}
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
 }
 
 #[cfg(test)]

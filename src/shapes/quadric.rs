@@ -833,7 +833,7 @@ impl Quadric {
     /// spheres under similarity transforms sample the cone they subtend; everything else
     /// samples by area.
     pub fn sample_from(&self, ref_p: Vec3, u: [f32; 2]) -> Option<ShapeSample> {
-        if let Some((center, radius)) = self.cone_sphere() {
+        if let Some((center, radius)) = self.world_sphere {
             let dc2 = ref_p.distance_squared(center);
             if dc2 > radius * radius * 1.0001 {
                 let dc = dc2.sqrt();
@@ -881,11 +881,6 @@ impl Quadric {
     }
 
     /// The world centre and radius when this is a full sphere under a similarity transform.
-    #[inline]
-    fn cone_sphere(&self) -> Option<(Vec3, f32)> {
-        self.world_sphere
-    }
-
     fn full_sphere_in_world(&self) -> Option<(Vec3, f32)> {
         if let QuadricKind::Sphere {
             radius,
@@ -905,7 +900,7 @@ impl Quadric {
     /// Solid-angle density of [`Self::sample_from`] for the direction `wi` from `ref_p`
     /// that hits this shape at `si`.
     pub fn pdf_from(&self, ref_p: Vec3, si: &SurfaceInteraction) -> f32 {
-        if let Some((center, radius)) = self.cone_sphere() {
+        if let Some((center, radius)) = self.world_sphere {
             let dc2 = ref_p.distance_squared(center);
             if dc2 > radius * radius * 1.0001 {
                 let sin2_max = (radius * radius / dc2).min(1.0);

@@ -33,9 +33,10 @@
 // Negated comparisons such as `!(x > 0.0)` are deliberate: they also reject NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use crate::geometry::dvec::{
+    add, cross, dot, finite3, length, normalize, scale, sub, to32, to64, V3,
+};
 use std::f64::consts::{PI, TAU};
-
-type V3 = [f64; 3];
 
 /// A ray–quadric intersection in object space.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -881,41 +882,6 @@ fn sample_result(p: V3, d: Option<Derivs>, area: f64) -> Option<([f32; 3], [f32;
     Some((to32(p), to32(n), (1.0 / area) as f32))
 }
 
-fn to64(a: [f32; 3]) -> V3 {
-    [a[0] as f64, a[1] as f64, a[2] as f64]
-}
-fn to32(a: V3) -> [f32; 3] {
-    [a[0] as f32, a[1] as f32, a[2] as f32]
-}
-fn finite3(a: V3) -> bool {
-    a.iter().all(|c| c.is_finite())
-}
-fn add(a: V3, b: V3) -> V3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn scale(a: V3, s: f64) -> V3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn length(a: V3) -> f64 {
-    dot(a, a).sqrt()
-}
-fn normalize(a: V3) -> Option<V3> {
-    let l = length(a);
-    (l > 0.0 && l.is_finite()).then(|| scale(a, 1.0 / l))
-}
 /// `asinh` via `ln_1p` (std's `f64::asinh` goes through `hypot` and is several times slower);
 /// accurate to a few ulps for all finite arguments.
 fn fast_asinh(x: f64) -> f64 {

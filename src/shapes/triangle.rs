@@ -317,7 +317,7 @@ pub fn intersect_triangle(
     Some((t, e0 * inv_det, e1 * inv_det, e2 * inv_det))
 }
 
-/// Four triangles side by side for [`tri4_candidates`]: `v[vertex][axis][lane]`.
+/// Four triangles side by side for [`tri4_intersect`]: `v[vertex][axis][lane]`.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(16))]
 pub struct Tri4 {
@@ -459,13 +459,6 @@ impl Tri4Hits {
             !(self.t_scaled[j] < lim)
         }
     }
-}
-
-/// A superset of the lanes of a [`Tri4`] that [`intersect_triangle`] hits within `t_max`.
-#[inline]
-pub fn tri4_candidates(o: Vec3, sh: &RayShear, t_max: f32, tri: &Tri4) -> u32 {
-    let h = tri4_intersect(o, sh, t_max, tri);
-    h.hit | h.fallback
 }
 
 #[cfg(test)]
@@ -624,7 +617,8 @@ mod tests {
             let d = a + v(1.0) - o;
             let sh = RayShear::new(d);
             let t_max = if k % 3 == 0 { f32::INFINITY } else { 1.0 };
-            let mask = tri4_candidates(o, &sh, t_max, &pk);
+            let h = tri4_intersect(o, &sh, t_max, &pk);
+            let mask = h.hit | h.fallback;
             assert_eq!(mask & !pk.lanes, 0);
             for (j, (p, _)) in tris[..n].iter().enumerate() {
                 assert_eq!(pk.triangle(j), *p);
