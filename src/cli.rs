@@ -28,7 +28,7 @@ caustica: a physically based renderer (stochastic progressive photon mapping) fo
 
 USAGE:
     caustica [SCENE...] [OPTIONS]
-    caustica diff A B [--out DIFF.png] [--scale S]
+    caustica diff A B [--out DIFF.png] [--scale S] [--blocks N]
 
     With no SCENE, renders the built-in demo scene (a Cornell box with a mirror sphere and a
     glass sphere) to caustica.exr and caustica.png. Several SCENE files are read in order as
@@ -569,6 +569,7 @@ fn run_diff(argv: &[OsString]) -> i32 {
     let mut files = Vec::new();
     let mut out = None;
     let mut scale = None;
+    let mut blocks = None;
     let mut it = argv.iter().cloned();
     while let Some(a) = it.next() {
         let s = a.to_string_lossy().to_string();
@@ -590,8 +591,18 @@ fn run_diff(argv: &[OsString]) -> i32 {
                     return EXIT_USAGE;
                 }
             },
+            "--blocks" => match it
+                .next()
+                .and_then(|v| v.to_string_lossy().parse::<usize>().ok())
+            {
+                Some(v) if (1..=64).contains(&v) => blocks = Some(v),
+                _ => {
+                    eprintln!("caustica diff: --blocks needs a whole number from 1 to 64");
+                    return EXIT_USAGE;
+                }
+            },
             "-h" | "--help" => {
-                println!("caustica diff A B [--out DIFF.png] [--scale S]\n\nPrints per-channel means, RMSE and relative MSE of two images (EXR, PFM or PNG) and can\nwrite a false-colour difference image (red: A brighter, blue: B brighter; S maps to full\nintensity, default the 99th percentile of the difference).");
+                println!("caustica diff A B [--out DIFF.png] [--scale S] [--blocks N]\n\nPrints per-channel means, RMSE and relative MSE of two images (EXR, PFM or PNG) and can\nwrite a false-colour difference image (red: A brighter, blue: B brighter; S maps to full\nintensity, default the 99th percentile of the difference). --blocks N also prints the\nratio of A's to B's mean luminance over an N x N grid of blocks.");
                 return EXIT_OK;
             }
             other if other.starts_with('-') => {
@@ -647,6 +658,15 @@ fn run_diff(argv: &[OsString]) -> i32 {
             &files[1].display().to_string()
         )
     );
+    if let Some(n) = blocks {
+        match crate::diff::block_means(&a, &b, n) {
+            Ok(bl) => print!("{}", crate::diff::format_blocks(&bl, n)),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return EXIT_ERROR;
+            }
+        }
+    }
     if let Some(out) = out {
         let img = match crate::diff::false_colour(&a, &b, scale) {
             Ok(i) => i,

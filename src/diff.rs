@@ -217,6 +217,75 @@ fn auto_scale(diff: &[Option<f64>]) -> f64 {
     }
 }
 
+/// Mean luminance of A and B over one block of a [`block_means`] grid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BlockMean {
+    /// Block column (0 is the left edge).
+    pub bx: usize,
+    /// Block row (0 is the top edge).
+    pub by: usize,
+    /// Mean luminance of A over the block's finite pixels.
+    pub mean_a: f64,
+    /// Mean luminance of B over the block's finite pixels.
+    pub mean_b: f64,
+}
+
+/// Mean luminances of A and B over an `n` × `n` grid of blocks (row-major), for comparing
+/// noisy renders region by region: block edges split the image as evenly as integer pixels
+/// allow. Pixel positions that are non-finite in either image are left out.
+pub fn block_means(a: &Image, b: &Image, n: usize) -> Result<Vec<BlockMean>, String> {
+    check_pair(a, b)?;
+    if n == 0 || n > a.width || n > a.height {
+        return Err(format!(
+            "cannot split a {}x{} image into {n} x {n} blocks",
+            a.width, a.height
+        ));
+    }
+    let mut out = Vec::with_capacity(n * n);
+    for by in 0..n {
+        let (y0, y1) = (by * a.height / n, (by + 1) * a.height / n);
+        for bx in 0..n {
+            let (x0, x1) = (bx * a.width / n, (bx + 1) * a.width / n);
+            let (mut sa, mut sb, mut count) = (0.0f64, 0.0f64, 0usize);
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    let (pa, pb) = (&a.pixels[y * a.width + x], &b.pixels[y * b.width + x]);
+                    if is_finite_pixel(pa) && is_finite_pixel(pb) {
+                        sa += luminance(pa);
+                        sb += luminance(pb);
+                        count += 1;
+                    }
+                }
+            }
+            let c = count.max(1) as f64;
+            out.push(BlockMean {
+                bx,
+                by,
+                mean_a: sa / c,
+                mean_b: sb / c,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The block grid as a table of A/B ratios (one row of blocks per line).
+pub fn format_blocks(blocks: &[BlockMean], n: usize) -> String {
+    let mut out = format!("  block mean luminance ratio A/B ({n} x {n}, top row first):\n");
+    for row in blocks.chunks(n) {
+        out += " ";
+        for b in row {
+            if b.mean_b > 0.0 {
+                out += &format!(" {:>7.3}", b.mean_a / b.mean_b);
+            } else {
+                out += &format!(" {:>7}", if b.mean_a > 0.0 { "inf" } else { "-" });
+            }
+        }
+        out += "\n";
+    }
+    out
+}
+
 /// A human-readable, multi-line report of `s`, e.g. for the CLI; `name_a`
 /// and `name_b` label the two images (B is the reference).
 pub fn format_report(s: &DiffStats, name_a: &str, name_b: &str) -> String {
@@ -421,6 +490,21 @@ mod tests {
         assert!((fc.pixels[989][0] - 1.0).abs() < 1e-5);
         assert!((fc.pixels[494][0] - 0.495 / 0.99).abs() < 1e-4);
         assert_eq!(fc.pixels[999][0], 1.0);
+    }
+
+    #[test]
+    fn block_means_split_the_image_evenly() {
+        // A is twice B in the left half only: the left blocks show ratio 2, the right 1.
+        let b = image(8, 6, |_, _| [0.5, 0.5, 0.5]);
+        let a = image(8, 6, |x, _| if x < 4 { [1.0; 3] } else { [0.5; 3] });
+        let blocks = block_means(&a, &b, 2).unwrap();
+        assert_eq!(blocks.len(), 4);
+        for bl in &blocks {
+            let want = if bl.bx == 0 { 2.0 } else { 1.0 };
+            assert!((bl.mean_a / bl.mean_b - want).abs() < 1e-9, "{bl:?}");
+        }
+        assert!(format_blocks(&blocks, 2).contains("2.000"));
+        assert!(block_means(&a, &b, 7).is_err());
     }
 
     #[test]

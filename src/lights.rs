@@ -473,6 +473,116 @@ impl Light {
         }
     }
 
+    /// What this light can deliver where, for the light BVH (None: unbounded, i.e. infinite
+    /// and distant lights).
+    pub fn bounds(&self, geo: &Geometry) -> Option<sampler::LightBounds> {
+        use sampler::LightBounds;
+        let omni = |bounds: Bounds3, phi: f32| LightBounds {
+            bounds,
+            phi,
+            w: vec3(0.0, 0.0, 1.0),
+            cos_theta_o: -1.0,
+            cos_theta_e: 0.0,
+            two_sided: false,
+        };
+        let weight = |c: Rgb| c.max_component().max(0.0);
+        match self {
+            Light::Distant { .. } | Light::Infinite { .. } => None,
+            Light::Point { p, i } => Some(omni(Bounds3::point(*p), weight(*i))),
+            Light::Spot {
+                p,
+                frame,
+                i,
+                cos_total,
+                cos_falloff,
+            } => {
+                let theta_o = cos_falloff.clamp(-1.0, 1.0).acos();
+                let theta_total = cos_total.clamp(-1.0, 1.0).acos();
+                Some(LightBounds {
+                    bounds: Bounds3::point(*p),
+                    phi: weight(*i),
+                    w: frame.z,
+                    cos_theta_o: *cos_falloff,
+                    cos_theta_e: (theta_total - theta_o).max(0.0).cos(),
+                    two_sided: false,
+                })
+            }
+            Light::PointMap {
+                p,
+                to_world,
+                kind,
+                power,
+                ..
+            } => match kind {
+                PointMapKind::Goniometric => {
+                    Some(omni(Bounds3::point(*p), weight(*power) * INV_4PI))
+                }
+                PointMapKind::Projection { cos_total, .. } => {
+                    let solid = 2.0 * PI * (1.0 - cos_total);
+                    Some(LightBounds {
+                        bounds: Bounds3::point(*p),
+                        phi: weight(*power) / solid.max(1e-6),
+                        w: to_world.vector(vec3(0.0, 0.0, 1.0)).normalize(),
+                        cos_theta_o: *cos_total,
+                        cos_theta_e: 1.0,
+                        two_sided: false,
+                    })
+                }
+            },
+            Light::Area {
+                shape,
+                l,
+                two_sided,
+                area,
+            } => {
+                let phi = weight(*l) * area * if *two_sided { 2.0 } else { 1.0 };
+                match *shape {
+                    AreaShape::Triangle { mesh, tri } => {
+                        let m = &geo.meshes[mesh as usize];
+                        let [p0, p1, p2] = m.positions(tri as usize);
+                        let b = Bounds3::point(p0).union_point(p1).union_point(p2);
+                        // With shading normals the orientation can change across a
+                        // triangle; then bound it as two-sided.
+                        let third = 1.0 / 3.0;
+                        let corners = [
+                            [1.0, 0.0, 0.0],
+                            [0.0, 1.0, 0.0],
+                            [0.0, 0.0, 1.0],
+                            [third, third, third],
+                        ];
+                        let ns = corners.map(|c| m.oriented_normal(tri as usize, c));
+                        let agree = ns.iter().all(|n| n.dot(ns[3]) > 0.0);
+                        Some(LightBounds {
+                            bounds: b,
+                            phi,
+                            w: ns[3],
+                            cos_theta_o: 1.0,
+                            cos_theta_e: 0.0,
+                            two_sided: *two_sided || !agree,
+                        })
+                    }
+                    AreaShape::Quadric(q) => {
+                        let qd = &geo.quadrics[q as usize];
+                        let b = qd.world_bounds();
+                        match qd.flat_normal() {
+                            Some(n) => Some(LightBounds {
+                                bounds: b,
+                                phi,
+                                w: n,
+                                cos_theta_o: 1.0,
+                                cos_theta_e: 0.0,
+                                two_sided: *two_sided,
+                            }),
+                            // A curved emitter shows on average a quarter of its area (a
+                            // convex body's mean projected area).
+                            None => Some(omni(b, phi * 0.25)),
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Sample incident radiance at `ref_p` (a point with normal `ref_n`, unused by most lights).
     pub fn sample_li(&self, geo: &Geometry, ref_p: Vec3, u: [f32; 2]) -> Option<LiSample> {
         match self {
@@ -803,6 +913,8 @@ impl Light {
         }
     }
 }
+
+pub mod sampler;
 
 #[cfg(test)]
 mod tests;

@@ -3,22 +3,13 @@
 
 use crate::bsdf::{BsdfRef, ALL, SPECULAR};
 use crate::geometry::Vec3;
-use crate::lights::Light;
+use crate::lights::sampler::LightSampler;
+use crate::lights::{LiSample, Light};
 use crate::materials::tex_ctx;
-use crate::sampling::{power_heuristic, Distribution1D};
+use crate::sampling::power_heuristic;
 use crate::scene::Scene;
 use crate::shapes::SurfaceInteraction;
 use crate::spectrum::Rgb;
-
-/// The light-selection distribution: proportional to each light's power (luminance).
-pub fn light_power_distribution(scene: &Scene) -> Distribution1D {
-    let powers: Vec<f32> = scene
-        .lights
-        .iter()
-        .map(|l| l.power().luminance().max(0.0))
-        .collect();
-    Distribution1D::new(&powers)
-}
 
 /// The total emitted power luminance of a scene's lights.
 pub fn total_power(scene: &Scene) -> f32 {
@@ -49,12 +40,12 @@ pub fn escaped_le(scene: &Scene, ray: &crate::geometry::Ray) -> Rgb {
     l
 }
 
-/// One-sample direct lighting at `si` with BSDF `bsdf`: chooses a light by power with
-/// `u_choice`, then MIS of a light sample (`u_light`) and a BSDF sample (`u_scatter`).
-/// Specular lobes are excluded (their contribution comes from the path).
+/// One-sample direct lighting at `si` with BSDF `bsdf`: chooses a light with `lights` and
+/// `u_choice`, then MIS of a light sample (`u_light`) and a BSDF sample (`u_scatter`) of that
+/// light. Specular lobes are excluded (their contribution comes from the path).
 pub fn sample_one_light(
     scene: &Scene,
-    distr: &Distribution1D,
+    lights: &LightSampler,
     si: &SurfaceInteraction,
     bsdf: &BsdfRef<'_>,
     u_choice: f32,
@@ -64,11 +55,102 @@ pub fn sample_one_light(
     if scene.lights.is_empty() {
         return Rgb::BLACK;
     }
-    let (idx, pmf, _) = distr.sample_discrete(u_choice);
-    if pmf == 0.0 {
+    let Some((idx, pmf)) = lights.sample(si.p, bsdf.geo.frame.z, u_choice) else {
+        return Rgb::BLACK;
+    };
+    estimate_direct(scene, idx, si, bsdf, u_light, u_scatter) / pmf
+}
+
+/// True when nothing blocks the segment from `si` to the light sample `ls`.
+#[inline]
+fn unoccluded(scene: &Scene, light: &Light, si: &SurfaceInteraction, ls: &LiSample) -> bool {
+    let shadow = match light {
+        Light::Area { .. } => si.spawn_ray_to_surface(ls.p, ls.p_error, ls.n),
+        _ => si.spawn_ray_to(ls.p),
+    };
+    !scene.occluded(&shadow)
+}
+
+/// Which strategies the path tracer's direct lighting combines: both with multiple importance
+/// sampling (the default), or one of them alone (for testing that all three agree).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DirectStrategy {
+    /// light sampling and BSDF sampling, power heuristic
+    #[default]
+    Mis,
+    /// light sampling only (BSDF-sampled rays that hit a light add nothing)
+    Light,
+    /// BSDF sampling only (no light samples; lights are found by the path)
+    Bsdf,
+}
+
+/// The light-sampling half of the path tracer's direct lighting at `si`: one light chosen by
+/// `lights` (with probability pmf), one point on it, weighted against the density with which
+/// the path's *continuation* (a BSDF sample over all lobes) would have found it. The other
+/// half is [`emission_weight`] at the next hit.
+pub fn light_sample_mis(
+    scene: &Scene,
+    lights: &LightSampler,
+    si: &SurfaceInteraction,
+    bsdf: &BsdfRef<'_>,
+    u_choice: f32,
+    u_light: [f32; 2],
+    strategy: DirectStrategy,
+) -> Rgb {
+    let Some((idx, pmf)) = lights.sample(si.p, bsdf.geo.frame.z, u_choice) else {
+        return Rgb::BLACK;
+    };
+    let light = &scene.lights[idx];
+    let Some(ls) = light.sample_li(&scene.geometry, si.p, u_light) else {
+        return Rgb::BLACK;
+    };
+    if !(ls.pdf > 0.0) || ls.li.is_black() {
         return Rgb::BLACK;
     }
-    estimate_direct(scene, idx, si, bsdf, u_light, u_scatter) / pmf
+    // The continuation samples among all lobes (a specular one has density 0 here).
+    let (f, scatter_pdf) = bsdf.f_pdf(si.wo, ls.wi, ALL);
+    let f = f * ls.wi.abs_dot(bsdf.geo.frame.z);
+    if f.is_black() || !unoccluded(scene, light, si, &ls) {
+        return Rgb::BLACK;
+    }
+    let light_pdf = pmf * ls.pdf;
+    let w = if light.is_delta() || strategy != DirectStrategy::Mis {
+        1.0
+    } else {
+        power_heuristic(light_pdf, scatter_pdf)
+    };
+    f * ls.li * (w / light_pdf)
+}
+
+/// Where the path tracer's last scattering happened, for weighting emission it finds.
+#[derive(Clone, Copy, Debug)]
+pub struct PrevVertex {
+    /// position
+    pub p: Vec3,
+    /// shading normal
+    pub n: Vec3,
+    /// density of the BSDF sample that left it (solid angle)
+    pub pdf: f32,
+}
+
+/// The MIS weight of emission from light `light_idx` found by a BSDF sample from `prev`,
+/// whose light-sampling density there is `light_pdf` (solid angle, before light choice).
+#[inline]
+pub fn emission_weight(
+    lights: &LightSampler,
+    prev: &PrevVertex,
+    light_idx: usize,
+    light_pdf: f32,
+    strategy: DirectStrategy,
+) -> f32 {
+    match strategy {
+        DirectStrategy::Bsdf => 1.0,
+        DirectStrategy::Light => 0.0,
+        DirectStrategy::Mis => {
+            let pl = lights.pmf(prev.p, prev.n, light_idx) * light_pdf;
+            power_heuristic(prev.pdf, pl)
+        }
+    }
 }
 
 /// Direct lighting from light `light_idx` with MIS.
@@ -89,18 +171,12 @@ pub fn estimate_direct(
         if ls.pdf > 0.0 && !ls.li.is_black() {
             let (f, scatter_pdf) = bsdf.f_pdf(wo, ls.wi, flags);
             let f = f * ls.wi.abs_dot(bsdf.geo.frame.z);
-            if !f.is_black() {
-                let shadow = match light {
-                    Light::Area { .. } => si.spawn_ray_to_surface(ls.p, ls.p_error, ls.n),
-                    _ => si.spawn_ray_to(ls.p),
-                };
-                if !scene.occluded(&shadow) {
-                    if light.is_delta() {
-                        ld += f * ls.li / ls.pdf;
-                    } else {
-                        let w = power_heuristic(ls.pdf, scatter_pdf);
-                        ld += f * ls.li * (w / ls.pdf);
-                    }
+            if !f.is_black() && unoccluded(scene, light, si, &ls) {
+                if light.is_delta() {
+                    ld += f * ls.li / ls.pdf;
+                } else {
+                    let w = power_heuristic(ls.pdf, scatter_pdf);
+                    ld += f * ls.li * (w / ls.pdf);
                 }
             }
         }

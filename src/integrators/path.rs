@@ -4,20 +4,22 @@
 //!
 //! | scene syntax | parameters (defaults) |
 //! |---|---|
-//! | `Integrator "path"` | `maxdepth` (5), `rrthreshold` (1), `lightsamplestrategy` (`spatial`: the power distribution here; `uniform`, `power`) |
+//! | `Integrator "path"` | `maxdepth` (5), `rrthreshold` (1), `lightsamplestrategy` (`spatial`: the light BVH of [`crate::lights::sampler`]; `uniform`, `power`), `directstrategy` (`mis`; `light` or `bsdf` alone, for testing) |
 //!
 //! The film uses filter importance sampling: each camera sample's film offset is drawn from
 //! the pixel filter and weighted by f/pdf, and a pixel is Σ w L / Σ w — the same limit as
 //! pbrt-v3's splatting, with no writes to neighbouring pixels (so tiles are independent and
 //! the image does not depend on the thread count).
 
-use super::direct::{bsdf_at, escaped_le, light_power_distribution, sample_one_light, surface_le};
+use super::direct::{
+    bsdf_at, emission_weight, escaped_le, light_sample_mis, surface_le, DirectStrategy, PrevVertex,
+};
 use crate::bsdf::{TransportMode, SPECULAR, TRANSMISSION};
 use crate::filters::FilterSampler;
 use crate::geometry::vec2;
 use crate::integrators::sppm::{RenderError, RenderOptions, RenderReport, TiledPixels};
+use crate::lights::sampler::LightSampler;
 use crate::sampling::samplers::Sampler;
-use crate::sampling::Distribution1D;
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
 use rayon::prelude::*;
@@ -31,6 +33,19 @@ pub enum LightStrategy {
     Uniform,
     /// proportional to power
     Power,
+    /// by the light BVH, which knows where the shading point is (pbrt-v3's `spatial`)
+    Bvh,
+}
+
+impl LightStrategy {
+    /// The light sampler for a scene.
+    pub fn build(self, scene: &Scene) -> LightSampler {
+        match self {
+            LightStrategy::Uniform => LightSampler::uniform(&scene.lights),
+            LightStrategy::Power => LightSampler::power(&scene.lights),
+            LightStrategy::Bvh => LightSampler::bvh(&scene.lights, &scene.geometry),
+        }
+    }
 }
 
 /// Settings of the path tracer.
@@ -42,6 +57,8 @@ pub struct PathSettings {
     pub rr_threshold: f32,
     /// `lightsamplestrategy`
     pub light_strategy: LightStrategy,
+    /// `directstrategy` (a Caustica extension: `mis`, `light`, `bsdf`)
+    pub direct: DirectStrategy,
 }
 
 impl Default for PathSettings {
@@ -49,35 +66,83 @@ impl Default for PathSettings {
         PathSettings {
             max_depth: 5,
             rr_threshold: 1.0,
-            light_strategy: LightStrategy::Power,
+            light_strategy: LightStrategy::Bvh,
+            direct: DirectStrategy::Mis,
         }
     }
 }
 
-/// Radiance along one camera path (pbrt-v3's PathIntegrator::Li).
+/// Emission found by the path at `hit` (or, escaping, from the environment), weighted
+/// against light sampling at the previous vertex (`prev`: None after the camera or a
+/// specular bounce, where light sampling could not have found it).
+fn found_emission(
+    scene: &Scene,
+    lights: &LightSampler,
+    strategy: DirectStrategy,
+    ray: &crate::geometry::Ray,
+    hit: Option<&crate::shapes::SurfaceInteraction>,
+    prev: Option<&PrevVertex>,
+) -> Rgb {
+    match hit {
+        Some(si) => {
+            if si.area_light == crate::shapes::NONE {
+                return Rgb::BLACK;
+            }
+            let le = surface_le(scene, si, si.wo);
+            match prev {
+                None => le,
+                Some(pv) if !le.is_black() => {
+                    let idx = si.area_light as usize;
+                    let pdf = scene.lights[idx].pdf_li_area(&scene.geometry, pv.p, si);
+                    le * emission_weight(lights, pv, idx, pdf, strategy)
+                }
+                Some(_) => Rgb::BLACK,
+            }
+        }
+        None => match prev {
+            None => escaped_le(scene, ray),
+            Some(pv) => {
+                let mut l = Rgb::BLACK;
+                for &i in &scene.infinite_lights {
+                    let light = &scene.lights[i as usize];
+                    let pdf = light.pdf_li_dir(ray.d.normalize());
+                    l += light.le(ray) * emission_weight(lights, pv, i as usize, pdf, strategy);
+                }
+                l
+            }
+        },
+    }
+}
+
+/// Radiance along one camera path: pbrt-v3's PathIntegrator, with the BSDF half of direct
+/// lighting taken from the path's own continuation (emission found by a non-specular bounce
+/// is weighted against light sampling there) instead of a separate ray.
 pub fn li(
     scene: &Scene,
     settings: &PathSettings,
-    distr: &Distribution1D,
+    lights: &LightSampler,
     mut ray: crate::geometry::Ray,
     sampler: &mut Sampler,
     primary: Option<(&crate::camera::CameraRay, f32)>,
 ) -> Rgb {
     let mut l = Rgb::BLACK;
     let mut beta = Rgb::WHITE;
-    let mut specular_bounce = false;
+    let mut prev: Option<PrevVertex> = None;
     let mut eta_scale = 1.0f32;
     let mut bounces = 0u32;
     let mut crossings = 0u32;
     let mut bsdf = crate::bsdf::Bsdf::empty(TransportMode::Radiance);
     loop {
         let hit = scene.intersect(&ray);
-        if bounces == 0 || specular_bounce {
-            match &hit {
-                Some(si) => l += beta * surface_le(scene, si, si.wo),
-                None => l += beta * escaped_le(scene, &ray),
-            }
-        }
+        l += beta
+            * found_emission(
+                scene,
+                lights,
+                settings.direct,
+                &ray,
+                hit.as_ref(),
+                prev.as_ref(),
+            );
         let Some(si) = hit else { break };
         if bounces >= settings.max_depth {
             break;
@@ -105,16 +170,18 @@ pub fn li(
         let wo = si.wo;
         let u_choice = sampler.get_1d();
         let u_light = sampler.get_2d();
-        let u_scatter = sampler.get_2d();
-        if bsdf.num_components(crate::bsdf::ALL & !SPECULAR) > 0 {
-            let ld = sample_one_light(
+        if settings.direct != DirectStrategy::Bsdf
+            && bsdf.num_components(crate::bsdf::ALL & !SPECULAR) > 0
+            && !scene.lights.is_empty()
+        {
+            let ld = light_sample_mis(
                 scene,
-                distr,
+                lights,
                 &si,
                 &bsdf.view(),
                 u_choice,
                 u_light,
-                u_scatter,
+                settings.direct,
             );
             l += beta * ld;
         }
@@ -125,7 +192,11 @@ pub fn li(
             break;
         }
         beta = beta * bs.f * (bs.wi.abs_dot(bsdf.geo.frame.z) / bs.pdf);
-        specular_bounce = bs.flags & SPECULAR != 0;
+        prev = (!bs.is_specular()).then_some(PrevVertex {
+            p: si.p,
+            n: bsdf.geo.frame.z,
+            pdf: bs.pdf,
+        });
         if bs.flags & SPECULAR != 0 && bs.flags & TRANSMISSION != 0 {
             let eta = bsdf.eta;
             eta_scale *= if wo.dot(si.n) > 0.0 {
@@ -164,10 +235,7 @@ pub fn render(
     let start = Instant::now();
     let bounds = scene.film.pixel_bounds();
     let layout = TiledPixels::new(bounds);
-    let distr = match settings.light_strategy {
-        LightStrategy::Power => light_power_distribution(scene),
-        LightStrategy::Uniform => Distribution1D::new(&vec![1.0; scene.lights.len().max(1)]),
-    };
+    let lights = settings.light_strategy.build(scene);
     let spp = sampler.samples_per_pixel();
     let diff_scale = 1.0 / (spp.max(1) as f32).sqrt();
     let max_lum = scene.film.max_sample_luminance;
@@ -213,14 +281,14 @@ pub fn render(
                             li(
                                 scene,
                                 settings,
-                                &distr,
+                                &lights,
                                 cr.ray,
                                 &mut s,
                                 Some((&cr, diff_scale)),
                             )
                         } else {
                             let ray = scene.camera.generate_ray_main(p_film, lens);
-                            li(scene, settings, &distr, ray, &mut s, None)
+                            li(scene, settings, &lights, ray, &mut s, None)
                         };
                         if !l.is_finite() {
                             l = Rgb::BLACK;

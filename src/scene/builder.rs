@@ -1207,9 +1207,15 @@ impl Builder {
                 let m = loopsubdiv::loop_subdivide(levels, &idx, &p)
                     .map_err(|e| err(&iloc, format!("loop subdivision failed: {e}")))?;
                 let emit = self.area_light_params(loc, dir)?;
+                // pbrt-v3 takes a vertex's limit tangents around its one-ring in clockwise
+                // order, so its limit normals point away from the side on which the control
+                // triangles wind counter-clockwise. Those normals orient the triangles (the
+                // geometric normal is turned towards them), which decides the side that a
+                // one-sided area light emits from and the side that plastic's Fresnel term
+                // (η = 1.5 on the normal's side) treats as outside: use pbrt-v3's.
                 let mesh = self.build_mesh(
                     m.positions.iter().map(|p| Vec3::from_array(*p)).collect(),
-                    Some(m.normals.iter().map(|n| Vec3::from_array(*n)).collect()),
+                    Some(m.normals.iter().map(|n| -Vec3::from_array(*n)).collect()),
                     None,
                     None,
                     m.indices,
@@ -1836,14 +1842,7 @@ impl Builder {
                     let light_strategy = match strategy.as_str() {
                         "uniform" => crate::integrators::path::LightStrategy::Uniform,
                         "power" => crate::integrators::path::LightStrategy::Power,
-                        "spatial" => {
-                            self.warn_once(
-                                "spatial",
-                                ps.loc_of("lightsamplestrategy").unwrap_or(&i.loc),
-                                "light sample strategy \"spatial\" is not implemented yet; \"power\" is used",
-                            );
-                            crate::integrators::path::LightStrategy::Power
-                        }
+                        "spatial" => crate::integrators::path::LightStrategy::Bvh,
                         other => {
                             return Err(err(
                                 ps.loc_of("lightsamplestrategy").unwrap_or(&i.loc),
@@ -1851,11 +1850,23 @@ impl Builder {
                             ))
                         }
                     };
+                    let direct = match ps.string_or("directstrategy", "mis")?.as_str() {
+                        "mis" => crate::integrators::direct::DirectStrategy::Mis,
+                        "light" => crate::integrators::direct::DirectStrategy::Light,
+                        "bsdf" => crate::integrators::direct::DirectStrategy::Bsdf,
+                        other => return Err(err(
+                            ps.loc_of("directstrategy").unwrap_or(&i.loc),
+                            format!(
+                                "unknown directstrategy \"{other}\": expected mis, light or bsdf"
+                            ),
+                        )),
+                    };
                     ps.mark_used("pixelbounds");
                     let settings = crate::integrators::path::PathSettings {
                         max_depth: md.clamp(0, 1 << 16) as u32,
                         rr_threshold: rr,
                         light_strategy,
+                        direct,
                     };
                     self.check_unused(&i.params, "integrator \"path\"");
                     IntegratorSettings::Path(settings)

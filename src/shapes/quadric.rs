@@ -305,6 +305,17 @@ impl Quadric {
             .bounds(&crate::geometry::Bounds3::new(lo, hi))
     }
 
+    /// The oriented world normal of a flat quadric (a disk), None for curved ones.
+    pub fn flat_normal(&self) -> Option<Vec3> {
+        match self.kind {
+            QuadricKind::Disk { .. } => {
+                let n = self.object_to_world.normal(vec3(0.0, 0.0, 1.0)).normalize();
+                Some(if self.flip_normals { -n } else { n })
+            }
+            _ => None,
+        }
+    }
+
     /// World-space area (exact for similarity transforms, an estimate otherwise).
     pub fn area(&self) -> f32 {
         let a = self.kind.object_area();

@@ -83,7 +83,7 @@ impl TriangleMesh {
     }
 
     /// The oriented geometric normal at barycentrics `b` (used by hits and by samples).
-    fn oriented_normal(&self, i: usize, b: [f32; 3]) -> Vec3 {
+    pub fn oriented_normal(&self, i: usize, b: [f32; 3]) -> Vec3 {
         let [p0, p1, p2] = self.positions(i);
         self.orient((p0 - p2).cross(p1 - p2).normalize(), i, b)
     }

@@ -159,7 +159,7 @@ pub fn trace_tile(
                 ld += beta
                     * sample_one_light(
                         scene,
-                        &ctx.light_distr,
+                        &ctx.direct_lights,
                         &si,
                         &bsdf.view(),
                         u_choice,

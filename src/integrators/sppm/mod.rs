@@ -18,7 +18,7 @@ pub mod update;
 use crate::bsdf::{BsdfFrame, Lobe};
 use crate::film::PixelBounds;
 use crate::geometry::Vec3;
-use crate::integrators::direct::{light_power_distribution, total_power};
+use crate::integrators::direct::total_power;
 use crate::integrators::fpenv;
 use crate::integrators::SppmSettings;
 use crate::sampling::samplers::HaltonSampler;
@@ -78,14 +78,25 @@ pub struct PixelAtomics {
     pub m: AtomicU32,
 }
 
+/// The photons' light choice: proportional to each light's power (luminance).
+pub fn light_power_distribution(lights: &[crate::lights::Light]) -> Distribution1D {
+    let powers: Vec<f32> = lights
+        .iter()
+        .map(|l| l.power().luminance().max(0.0))
+        .collect();
+    Distribution1D::new(&powers)
+}
+
 /// What the passes share.
 pub struct SppmContext<'a> {
     /// the scene
     pub scene: &'a Scene,
     /// settings (after command-line overrides)
     pub settings: &'a SppmSettings,
-    /// light choice by power
+    /// light choice for photons: by power
     pub light_distr: Distribution1D,
+    /// light choice for direct lighting at visible points: the light BVH
+    pub direct_lights: crate::lights::sampler::LightSampler,
     /// photons per iteration (resolved)
     pub photons_per_iteration: u64,
     /// this iteration's grid
@@ -306,7 +317,8 @@ pub fn render(
     let mut ctx = SppmContext {
         scene,
         settings,
-        light_distr: light_power_distribution(scene),
+        light_distr: light_power_distribution(&scene.lights),
+        direct_lights: crate::lights::sampler::LightSampler::bvh(&scene.lights, &scene.geometry),
         photons_per_iteration,
         grid: VisiblePointGrid::default(),
         diff_scale: 1.0 / (settings.iterations.max(1) as f32).sqrt(),

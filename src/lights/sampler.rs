@@ -1,0 +1,483 @@
+//! Choosing a light for direct lighting: uniformly, by power, or by a *light BVH* that knows
+//! where the shading point is.
+//!
+//! The light BVH follows the published description of Conty Estevez and Kulla, "Importance
+//! Sampling of Many Lights with Adaptive Tree Splitting" (HPG 2018), which pbrt-v4 also uses:
+//! every bounded light (area, point, spot, goniometric, projection) is a leaf with a
+//! [`LightBounds`] — a box, a power and an emission cone (axis, spread θo of the normals,
+//! falloff θe beyond them) — and every interior node holds the union of its children's. A
+//! light is chosen by walking down from the root, taking each child with probability
+//! proportional to its [`LightBounds::importance`] at the shading point: a conservative bound
+//! of how much the node can light that point (power over distance squared, times the best
+//! cosines the box and cone allow). Unbounded lights (infinite and distant) are chosen beside
+//! the tree, each with probability 1 / (their number + 1).
+//!
+//! [`LightSampler::pmf`] retraces one light's path from the root (each light keeps the
+//! left/right turns to its leaf), so multiple importance sampling gets the exact probability
+//! with which a BSDF-sampled hit on that light would have been chosen.
+
+use super::Light;
+use crate::accel::Geometry;
+use crate::geometry::{Bounds3, Vec3, PI};
+use crate::sampling::{Distribution1D, ONE_MINUS_EPSILON};
+
+/// What a light can deliver, for the light BVH: spatial bounds, a power-like weight and an
+/// emission cone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightBounds {
+    /// where the light is
+    pub bounds: Bounds3,
+    /// a weight proportional to the irradiance the light gives at unit distance head-on
+    pub phi: f32,
+    /// emission axis (unit)
+    pub w: Vec3,
+    /// cos θo: the normals (or main directions) lie within θo of `w`
+    pub cos_theta_o: f32,
+    /// cos θe: light leaves at most θe beyond the normals' cone
+    pub cos_theta_e: f32,
+    /// emits on both sides of its normals (the cone and its mirror image)
+    pub two_sided: bool,
+}
+
+/// cos(max(0, a − b)) from the cosines and sines of a, b ∈ [0, π].
+#[inline(always)]
+fn cos_sub_clamped(cos_a: f32, sin_a: f32, cos_b: f32, sin_b: f32) -> f32 {
+    if cos_a > cos_b {
+        1.0
+    } else {
+        cos_a * cos_b + sin_a * sin_b
+    }
+}
+
+#[inline(always)]
+fn sin_from_cos(c: f32) -> f32 {
+    (1.0 - c * c).max(0.0).sqrt()
+}
+
+impl LightBounds {
+    /// A conservative estimate of how much these lights can light a point `p` with surface
+    /// normal `n` (zero `n`: a point that receives from every direction). Zero only where
+    /// no light inside the bounds can reach `p`.
+    #[inline]
+    pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+        let pc = (self.bounds.min + self.bounds.max) * 0.5;
+        let d2 = p.distance_squared(pc);
+        let half_diag2 = self.bounds.diagonal().length_squared() * 0.25;
+        let d2c = d2.max(half_diag2).max(1e-20);
+        // The angle θu that the bounds' enclosing sphere subtends from p (everything when
+        // p lies inside it).
+        let (cos_u, sin_u) = if d2 <= half_diag2 {
+            (-1.0, 0.0)
+        } else {
+            let s2 = half_diag2 / d2;
+            ((1.0 - s2).max(0.0).sqrt(), s2.sqrt())
+        };
+        let wi = if d2 > 0.0 {
+            (p - pc) / d2.sqrt()
+        } else {
+            Vec3::ZERO
+        };
+        // θw: the angle between the emission axis and the direction to p.
+        let mut cos_w = self.w.dot(wi);
+        if self.two_sided {
+            cos_w = cos_w.abs();
+        }
+        let sin_w = sin_from_cos(cos_w);
+        // θ' = max(0, θw − θo − θu); when θo + θu ≥ π every direction is possible.
+        let sin_o = sin_from_cos(self.cos_theta_o);
+        let cos_p = if self.cos_theta_o <= -cos_u {
+            1.0
+        } else {
+            let cos_x = self.cos_theta_o * cos_u - sin_o * sin_u;
+            let sin_x = sin_o * cos_u + self.cos_theta_o * sin_u;
+            cos_sub_clamped(cos_w, sin_w, cos_x, sin_x)
+        };
+        if cos_p <= self.cos_theta_e {
+            return 0.0;
+        }
+        // The receiver's cosine, also relaxed by θu.
+        let cos_i = if n == Vec3::ZERO {
+            1.0
+        } else {
+            let c = n.dot(wi).abs();
+            cos_sub_clamped(c, sin_from_cos(c), cos_u, sin_u)
+        };
+        let v = self.phi * cos_p * cos_i / d2c;
+        if v.is_finite() {
+            v.max(0.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// The bounds of two sets of lights together.
+    pub fn union(&self, o: &LightBounds) -> LightBounds {
+        if self.phi <= 0.0 {
+            return *o;
+        }
+        if o.phi <= 0.0 {
+            return *self;
+        }
+        let (w, cos_o, cos_e) = union_cones(
+            (self.w, self.cos_theta_o, self.cos_theta_e),
+            (o.w, o.cos_theta_o, o.cos_theta_e),
+        );
+        LightBounds {
+            bounds: self.bounds.union(o.bounds),
+            phi: self.phi + o.phi,
+            w,
+            cos_theta_o: cos_o,
+            cos_theta_e: cos_e,
+            two_sided: self.two_sided || o.two_sided,
+        }
+    }
+}
+
+/// The smallest cone (axis, cos θo) containing two cones, and the larger falloff θe.
+fn union_cones(a: (Vec3, f32, f32), b: (Vec3, f32, f32)) -> (Vec3, f32, f32) {
+    let cos_e = a.2.min(b.2);
+    // Let `a` be the wider cone.
+    let (a, b) = if a.1 <= b.1 { (a, b) } else { (b, a) };
+    let theta_a = a.1.clamp(-1.0, 1.0).acos();
+    let theta_b = b.1.clamp(-1.0, 1.0).acos();
+    let theta_d = a.0.dot(b.0).clamp(-1.0, 1.0).acos();
+    if (theta_d + theta_b).min(PI) <= theta_a + 1e-6 {
+        return (a.0, a.1, cos_e);
+    }
+    let theta_o = (theta_a + theta_d + theta_b) * 0.5;
+    if theta_o >= PI {
+        return (a.0, -1.0, cos_e);
+    }
+    // Rotate a's axis towards b's by θo − θa.
+    let theta_r = theta_o - theta_a;
+    let mut axis = a.0.cross(b.0);
+    if axis.length_squared() < 1e-12 {
+        axis = crate::geometry::coordinate_system(a.0).0;
+    }
+    let axis = axis.normalize();
+    let (s, c) = theta_r.sin_cos();
+    // Rodrigues' rotation of a.0 about `axis` (perpendicular to it).
+    let w = (a.0 * c + axis.cross(a.0) * s).normalize();
+    // A little slack for rounding: the union must contain both cones.
+    (w, (theta_o + 1e-4).min(PI).cos(), cos_e)
+}
+
+/// One node of the light BVH: its bounds and either two children or one light.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    lb: LightBounds,
+    /// leaf: the light index; interior: the second child (the first follows the node)
+    index: u32,
+    leaf: bool,
+}
+
+/// A binary BVH over the scene's bounded lights (see the module documentation).
+#[derive(Clone, Debug)]
+pub struct LightBvh {
+    nodes: Vec<Node>,
+    /// unbounded lights (infinite, distant), chosen beside the tree
+    unbounded: Vec<u32>,
+    /// for every light: (depth, turns) of its leaf, bit k set = the second child at depth k;
+    /// `u32::MAX` depth for lights not in the tree
+    trail: Vec<(u32, u64)>,
+    /// probability of choosing one given unbounded light
+    p_unbounded: f32,
+}
+
+/// Deepest tree the 64-bit trails can describe; deeper subtrees become power-weighted
+/// chains of leaves (never reached with the binned builder on real scenes).
+const MAX_DEPTH: usize = 63;
+
+impl LightBvh {
+    /// Builds the tree over `bounds[i]` (None: the light is unbounded; a zero-power light is
+    /// left out and never chosen).
+    pub fn new(bounds: &[Option<LightBounds>]) -> LightBvh {
+        let mut unbounded = Vec::new();
+        let mut items = Vec::new();
+        for (i, b) in bounds.iter().enumerate() {
+            match b {
+                None => unbounded.push(i as u32),
+                Some(lb) if lb.phi > 0.0 && lb.phi.is_finite() => items.push((i as u32, *lb)),
+                Some(_) => {}
+            }
+        }
+        let mut bvh = LightBvh {
+            nodes: Vec::with_capacity(2 * items.len()),
+            trail: vec![(u32::MAX, 0); bounds.len()],
+            p_unbounded: 0.0,
+            unbounded,
+        };
+        if !items.is_empty() {
+            bvh.build(&mut items, 0, 0);
+        }
+        let slots = bvh.unbounded.len() + usize::from(!bvh.nodes.is_empty());
+        bvh.p_unbounded = if slots > 0 { 1.0 / slots as f32 } else { 0.0 };
+        bvh
+    }
+
+    /// Appends the subtree of `items` and returns its node's index.
+    fn build(&mut self, items: &mut [(u32, LightBounds)], depth: usize, turns: u64) -> usize {
+        let at = self.nodes.len();
+        if items.len() == 1 {
+            let (light, lb) = items[0];
+            self.nodes.push(Node {
+                lb,
+                index: light,
+                leaf: true,
+            });
+            self.trail[light as usize] = (depth as u32, turns);
+            return at;
+        }
+        let lb = items[1..]
+            .iter()
+            .fold(items[0].1, |acc, (_, b)| acc.union(b));
+        self.nodes.push(Node {
+            lb,
+            index: 0,
+            leaf: false,
+        });
+        let mid = if depth >= MAX_DEPTH - 1 {
+            items.len() / 2
+        } else {
+            split(items, &lb)
+        };
+        let (left, right) = items.split_at_mut(mid);
+        self.build(left, depth + 1, turns);
+        let r = self.build(right, depth + 1, turns | (1u64 << depth.min(63)));
+        self.nodes[at].index = r as u32;
+        at
+    }
+
+    /// Chooses a light for a point `p` with normal `n` using `u`: (light, probability).
+    pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32)> {
+        let mut u = u;
+        let nu = self.unbounded.len();
+        if nu > 0 {
+            let pu = self.p_unbounded;
+            if u < pu * nu as f32 {
+                let k = ((u / pu) as usize).min(nu - 1);
+                return Some((self.unbounded[k] as usize, pu));
+            }
+            u = ((u - pu * nu as f32) / (1.0 - pu * nu as f32)).min(ONE_MINUS_EPSILON);
+        }
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let mut pmf = 1.0 - self.p_unbounded * nu as f32;
+        let mut at = 0usize;
+        loop {
+            let node = &self.nodes[at];
+            if node.leaf {
+                return Some((node.index as usize, pmf));
+            }
+            let (c0, c1) = (at + 1, node.index as usize);
+            let i0 = self.nodes[c0].lb.importance(p, n);
+            let i1 = self.nodes[c1].lb.importance(p, n);
+            if i0 == 0.0 && i1 == 0.0 {
+                return None;
+            }
+            let p0 = i0 / (i0 + i1);
+            if u < p0 {
+                u = (u / p0).min(ONE_MINUS_EPSILON);
+                pmf *= p0;
+                at = c0;
+            } else {
+                u = ((u - p0) / (1.0 - p0)).min(ONE_MINUS_EPSILON);
+                pmf *= 1.0 - p0;
+                at = c1;
+            }
+        }
+    }
+
+    /// The probability that [`Self::sample`] at (`p`, `n`) chooses `light`.
+    pub fn pmf(&self, p: Vec3, n: Vec3, light: usize) -> f32 {
+        let (depth, turns) = self.trail[light];
+        if depth == u32::MAX {
+            return if self.unbounded.contains(&(light as u32)) {
+                self.p_unbounded
+            } else {
+                0.0
+            };
+        }
+        let mut pmf = 1.0 - self.p_unbounded * self.unbounded.len() as f32;
+        let mut at = 0usize;
+        for k in 0..depth as usize {
+            let node = &self.nodes[at];
+            let (c0, c1) = (at + 1, node.index as usize);
+            let i0 = self.nodes[c0].lb.importance(p, n);
+            let i1 = self.nodes[c1].lb.importance(p, n);
+            if i0 == 0.0 && i1 == 0.0 {
+                return 0.0;
+            }
+            if turns >> k & 1 == 0 {
+                pmf *= i0 / (i0 + i1);
+                at = c0;
+            } else {
+                pmf *= i1 / (i0 + i1);
+                at = c1;
+            }
+        }
+        pmf
+    }
+
+    /// Number of lights in the tree.
+    pub fn bounded_lights(&self) -> usize {
+        self.nodes.iter().filter(|n| n.leaf).count()
+    }
+}
+
+/// Partition `items` for a node with bounds `lb` and return the split point: the binned
+/// split of least surface-area-orientation cost (Conty Estevez and Kulla, eq. 3), along each
+/// axis of the centroid bounds.
+fn split(items: &mut [(u32, LightBounds)], lb: &LightBounds) -> usize {
+    const BINS: usize = 12;
+    let centroid = |b: &LightBounds| (b.bounds.min + b.bounds.max) * 0.5;
+    let cb = items
+        .iter()
+        .fold(Bounds3::EMPTY, |acc, (_, b)| acc.union_point(centroid(b)));
+    let extent = cb.diagonal();
+    let max_extent = extent.max_component();
+    let mut best: Option<(f32, usize, usize)> = None;
+    for axis in 0..3 {
+        if extent[axis] <= 0.0 {
+            continue;
+        }
+        let bin_of = |b: &LightBounds| {
+            let t = (centroid(b)[axis] - cb.min[axis]) / extent[axis];
+            ((t * BINS as f32) as usize).min(BINS - 1)
+        };
+        let mut bins: [Option<LightBounds>; BINS] = [None; BINS];
+        for (_, b) in items.iter() {
+            let k = bin_of(b);
+            bins[k] = Some(match bins[k] {
+                Some(acc) => acc.union(b),
+                None => *b,
+            });
+        }
+        let kr = max_extent / extent[axis];
+        for s in 1..BINS {
+            let join = |r: &[Option<LightBounds>]| {
+                r.iter()
+                    .flatten()
+                    .fold(None, |acc: Option<LightBounds>, b| {
+                        Some(acc.map_or(*b, |a| a.union(b)))
+                    })
+            };
+            let (Some(l), Some(r)) = (join(&bins[..s]), join(&bins[s..])) else {
+                continue;
+            };
+            let cost = kr * (cost_of(&l) + cost_of(&r));
+            if best.is_none_or(|(c, _, _)| cost < c) {
+                best = Some((cost, axis, s));
+            }
+        }
+    }
+    let mid = match best {
+        Some((_, axis, s)) => {
+            let t = |b: &LightBounds| {
+                let t = (centroid(b)[axis] - cb.min[axis]) / extent[axis];
+                ((t * BINS as f32) as usize).min(BINS - 1) < s
+            };
+            partition(items, |(_, b)| t(b))
+        }
+        None => 0,
+    };
+    let _ = lb;
+    if mid == 0 || mid == items.len() {
+        // All centroids coincide: split by power order so both halves carry weight.
+        items.sort_by(|a, b| b.1.phi.total_cmp(&a.1.phi));
+        return items.len() / 2;
+    }
+    mid
+}
+
+/// The paper's cost of a node: power × orientation measure × surface area.
+fn cost_of(b: &LightBounds) -> f32 {
+    let theta_o = b.cos_theta_o.clamp(-1.0, 1.0).acos();
+    let theta_e = b.cos_theta_e.clamp(-1.0, 1.0).acos();
+    let theta_w = (theta_o + theta_e).min(PI);
+    let (sin_o, cos_o) = theta_o.sin_cos();
+    let m_omega = 2.0 * PI * (1.0 - cos_o)
+        + PI / 2.0
+            * (2.0 * theta_w * sin_o - (theta_o - 2.0 * theta_w).cos() - 2.0 * theta_o * sin_o
+                + cos_o);
+    let area = b.bounds.surface_area().max(1e-12);
+    b.phi * m_omega * area
+}
+
+/// Moves the items for which `pred` holds to the front; returns their number.
+fn partition<T>(items: &mut [T], pred: impl Fn(&T) -> bool) -> usize {
+    let mut k = 0;
+    for i in 0..items.len() {
+        if pred(&items[i]) {
+            items.swap(i, k);
+            k += 1;
+        }
+    }
+    k
+}
+
+/// How direct lighting chooses the light it samples.
+#[derive(Clone, Debug)]
+pub enum LightSampler {
+    /// a fixed distribution (uniform or by power)
+    Fixed(Distribution1D),
+    /// the light BVH
+    Bvh(LightBvh),
+}
+
+impl LightSampler {
+    /// Every light equally likely.
+    pub fn uniform(lights: &[Light]) -> LightSampler {
+        LightSampler::Fixed(Distribution1D::new(&vec![1.0; lights.len().max(1)]))
+    }
+
+    /// Proportional to each light's power (luminance).
+    pub fn power(lights: &[Light]) -> LightSampler {
+        let powers: Vec<f32> = lights
+            .iter()
+            .map(|l| l.power().luminance().max(0.0))
+            .collect();
+        LightSampler::Fixed(Distribution1D::new(&powers))
+    }
+
+    /// The light BVH over the scene's lights.
+    pub fn bvh(lights: &[Light], geo: &Geometry) -> LightSampler {
+        let bounds: Vec<Option<LightBounds>> = lights.iter().map(|l| l.bounds(geo)).collect();
+        LightSampler::Bvh(LightBvh::new(&bounds))
+    }
+
+    /// Chooses a light for a point `p` with shading normal `n` (zero: any direction):
+    /// (light, probability), or None when no light can reach the point.
+    #[inline]
+    pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32)> {
+        match self {
+            LightSampler::Fixed(d) => {
+                if d.count() == 0 {
+                    return None;
+                }
+                let (i, pmf, _) = d.sample_discrete(u);
+                (pmf > 0.0).then_some((i, pmf))
+            }
+            LightSampler::Bvh(b) => b.sample(p, n, u),
+        }
+    }
+
+    /// The probability that [`Self::sample`] at (`p`, `n`) returns `light`.
+    #[inline]
+    pub fn pmf(&self, p: Vec3, n: Vec3, light: usize) -> f32 {
+        match self {
+            LightSampler::Fixed(d) => {
+                if light < d.count() {
+                    d.discrete_pdf(light)
+                } else {
+                    0.0
+                }
+            }
+            LightSampler::Bvh(b) => b.pmf(p, n, light),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,285 @@
+use super::*;
+use crate::geometry::{vec3, Frame, Transform};
+use crate::lights::{AreaShape, Light};
+use crate::sampling::{uniform_sample_sphere, Rng};
+use crate::shapes::{Quadric, QuadricKind, TriangleMesh, NONE};
+use crate::spectrum::{rgb, Rgb};
+use crate::testutil::gamma_q;
+
+/// A scene of many lights of every bounded kind, with random placement, plus a distant
+/// light and a few zero-power ones.
+fn many_lights(seed: u64) -> (Geometry, Vec<Light>) {
+    let mut rng = Rng::new(seed);
+    let mut r = move || rng.uniform();
+    let mut g = Geometry::default();
+    let mut lights = Vec::new();
+    let mut p = Vec::new();
+    let mut idx = Vec::new();
+    for t in 0..24u32 {
+        let c = vec3(r() * 10.0 - 5.0, r() * 10.0 - 5.0, r() * 4.0);
+        for _ in 0..3 {
+            p.push(c + vec3(r() - 0.5, r() - 0.5, r() - 0.5));
+        }
+        idx.extend_from_slice(&[3 * t, 3 * t + 1, 3 * t + 2]);
+    }
+    g.meshes.push(TriangleMesh {
+        p,
+        indices: idx,
+        alpha: NONE,
+        ..Default::default()
+    });
+    for t in 0..24u32 {
+        lights.push(Light::Area {
+            shape: AreaShape::Triangle { mesh: 0, tri: t },
+            l: rgb(1.0 + 5.0 * r(), 1.0, 0.5),
+            two_sided: t % 3 == 0,
+            area: g.meshes[0].area(t as usize),
+        });
+    }
+    for q in 0..6u32 {
+        let kind = match q % 3 {
+            0 => QuadricKind::sphere(0.3, -0.3, 0.3, 360.0),
+            1 => QuadricKind::disk(0.0, 0.5, 0.0, 360.0),
+            _ => QuadricKind::cylinder(0.3, -0.4, 0.4, 360.0),
+        };
+        let t = Transform::translate(vec3(r() * 8.0 - 4.0, r() * 8.0 - 4.0, r() * 3.0))
+            * Transform::rotate((r() * 180.0) as f64, [r() as f64, r() as f64, 1.0]).unwrap();
+        g.quadrics.push(Quadric::new(kind, t, false, NONE));
+        lights.push(Light::Area {
+            shape: AreaShape::Quadric(q),
+            l: Rgb::splat(3.0 * r()),
+            two_sided: false,
+            area: g.quadrics[q as usize].area(),
+        });
+    }
+    for k in 0..12 {
+        let pos = vec3(r() * 10.0 - 5.0, r() * 10.0 - 5.0, r() * 4.0);
+        if k % 2 == 0 {
+            lights.push(Light::Point {
+                p: pos,
+                i: Rgb::splat(10.0 * r()),
+            });
+        } else {
+            let to = pos + vec3(r() - 0.5, r() - 0.5, -1.0);
+            lights.push(Light::spot(
+                &Transform::IDENTITY,
+                pos,
+                to,
+                Rgb::splat(20.0),
+                10.0 + 50.0 * r(),
+                5.0,
+            ));
+        }
+    }
+    lights.push(Light::Distant {
+        w: vec3(0.2, 0.1, 1.0).normalize(),
+        l: Rgb::WHITE,
+        center: Vec3::ZERO,
+        radius: 10.0,
+    });
+    lights.push(Light::Point {
+        p: Vec3::ZERO,
+        i: Rgb::BLACK,
+    });
+    (g, lights)
+}
+
+fn receivers(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
+    let mut rng = Rng::new(seed);
+    (0..n)
+        .map(|i| {
+            let p = vec3(
+                rng.uniform() * 14.0 - 7.0,
+                rng.uniform() * 14.0 - 7.0,
+                rng.uniform() * 6.0 - 1.0,
+            );
+            let n = if i % 5 == 0 {
+                Vec3::ZERO
+            } else {
+                uniform_sample_sphere(rng.uniform2())
+            };
+            (p, n)
+        })
+        .collect()
+}
+
+#[test]
+fn pmf_sums_to_one_and_matches_sampling() {
+    let (g, lights) = many_lights(7);
+    let s = LightSampler::bvh(&lights, &g);
+    let LightSampler::Bvh(bvh) = &s else {
+        unreachable!()
+    };
+    // Every light but the zero-power one is in the tree or beside it.
+    assert_eq!(bvh.bounded_lights(), lights.len() - 2);
+    let mut rng = Rng::new(3);
+    let mut lost = 0.0;
+    for (p, n) in receivers(200, 11) {
+        // The pmf sums to the probability that sampling finds a light: 1, unless the walk
+        // can reach a node whose children both have zero importance there.
+        let sum: f64 = (0..lights.len()).map(|i| s.pmf(p, n, i) as f64).sum();
+        assert!(sum <= 1.0 + 1e-4, "pmf sums to {sum} at {p:?}");
+        assert_eq!(s.pmf(p, n, lights.len() - 1), 0.0, "a dark light is chosen");
+        let trials = 2000;
+        let mut found = 0;
+        for _ in 0..trials {
+            let Some((i, pmf)) = s.sample(p, n, rng.uniform()) else {
+                continue;
+            };
+            found += 1;
+            let want = s.pmf(p, n, i);
+            assert!(
+                (pmf - want).abs() <= 1e-5 * want.max(1e-3),
+                "sample says {pmf}, pmf says {want}"
+            );
+        }
+        let rate = found as f64 / trials as f64;
+        let sd = (sum * (1.0 - sum)).max(0.0).sqrt() / (trials as f64).sqrt();
+        assert!(
+            (rate - sum).abs() <= 5.0 * sd + 1e-3,
+            "sampling finds a light {rate} of the time, the pmf sums to {sum}"
+        );
+        lost += 1.0 - sum;
+    }
+    // A walk ends without a light only in a node whose lights cannot reach the point (a
+    // sample that light sampling would waste anyway); little is lost on average.
+    assert!(
+        lost / 200.0 < 0.1,
+        "{} of the probability is lost",
+        lost / 200.0
+    );
+}
+
+#[test]
+fn chosen_lights_follow_the_pmf() {
+    let (g, lights) = many_lights(19);
+    let s = LightSampler::bvh(&lights, &g);
+    let points = receivers(6, 5);
+    let mut rng = Rng::new(99);
+    let n_samples = 200_000;
+    for (p, nrm) in &points {
+        let mut obs = vec![0.0f64; lights.len()];
+        for _ in 0..n_samples {
+            if let Some((i, _)) = s.sample(*p, *nrm, rng.uniform()) {
+                obs[i] += 1.0;
+            }
+        }
+        let exp: Vec<f64> = (0..lights.len())
+            .map(|i| s.pmf(*p, *nrm, i) as f64 * n_samples as f64)
+            .collect();
+        // Pool lights expecting fewer than 5 choices; a choice of a zero-pmf light fails.
+        let (mut chi2, mut dof, mut po, mut pe) = (0.0, 0usize, 0.0, 0.0);
+        for i in 0..lights.len() {
+            if exp[i] == 0.0 {
+                assert_eq!(obs[i], 0.0, "light {i} chosen with pmf 0");
+            } else if exp[i] < 5.0 {
+                po += obs[i];
+                pe += exp[i];
+            } else {
+                chi2 += (obs[i] - exp[i]).powi(2) / exp[i];
+                dof += 1;
+            }
+        }
+        if pe > 0.0 {
+            chi2 += (po - pe) * (po - pe) / pe.max(1.0);
+            dof += 1;
+        }
+        let dof = dof.saturating_sub(1).max(1);
+        let pv = gamma_q(dof as f64 / 2.0, chi2 / 2.0);
+        let corrected = 1.0 - (1.0f64 - 0.01).powf(1.0 / points.len() as f64);
+        assert!(
+            pv > corrected,
+            "chi-square p = {pv:.3e} at {p:?} (dof {dof})"
+        );
+    }
+}
+
+#[test]
+fn importance_is_zero_only_where_a_light_cannot_contribute() {
+    // For every light and receiver: if some point of the light sends light that arrives
+    // from the receiver's side of its normal, the light must have a non-zero pmf there.
+    let (g, lights) = many_lights(23);
+    let s = LightSampler::bvh(&lights, &g);
+    let mut rng = Rng::new(1);
+    for (p, n) in receivers(300, 77) {
+        for (i, light) in lights.iter().enumerate() {
+            if light.power().max_component() <= 0.0 {
+                continue;
+            }
+            for _ in 0..8 {
+                let u = [rng.uniform(), rng.uniform()];
+                let Some(ls) = light.sample_li(&g, p, u) else {
+                    continue;
+                };
+                let cos = if n == Vec3::ZERO {
+                    1.0
+                } else {
+                    ls.wi.abs_dot(n)
+                };
+                if ls.li.max_component() > 0.0 && ls.pdf > 0.0 && cos > 1e-3 {
+                    assert!(
+                        s.pmf(p, n, i) > 0.0,
+                        "light {i} ({light:?}) lights {p:?} but has pmf 0"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn cone_unions_contain_both_cones() {
+    let mut rng = Rng::new(5);
+    for _ in 0..2000 {
+        let cone = |rng: &mut Rng| {
+            let w = uniform_sample_sphere(rng.uniform2());
+            let theta = rng.uniform() * PI * if rng.uniform() < 0.3 { 0.1 } else { 1.0 };
+            (w, theta.cos(), rng.uniform())
+        };
+        let (a, b) = (cone(&mut rng), cone(&mut rng));
+        let (w, cos_o, cos_e) = union_cones(a, b);
+        assert!((w.length() - 1.0).abs() < 1e-4);
+        assert_eq!(cos_e, a.2.min(b.2));
+        for c in [a, b] {
+            // Directions on the rim of c must lie inside the union.
+            let f = Frame::from_z(c.0);
+            let st = (1.0 - c.1 * c.1).max(0.0).sqrt();
+            for k in 0..16 {
+                let phi = k as f32 / 16.0 * 2.0 * PI;
+                let d = f.to_world(vec3(st * phi.cos(), st * phi.sin(), c.1));
+                assert!(
+                    d.dot(w) >= cos_o - 1e-4,
+                    "{a:?} ∪ {b:?} = ({w:?}, {cos_o}) misses {d:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn fixed_distributions_and_unbounded_lights() {
+    let (g, lights) = many_lights(2);
+    for s in [LightSampler::uniform(&lights), LightSampler::power(&lights)] {
+        let sum: f32 = (0..lights.len())
+            .map(|i| s.pmf(Vec3::ZERO, Vec3::ZERO, i))
+            .sum();
+        assert!((sum - 1.0).abs() < 1e-5);
+    }
+    // Only unbounded lights: each is chosen with probability 1/n.
+    let only = vec![lights[lights.len() - 2].clone(); 3];
+    let s = LightSampler::bvh(&only, &g);
+    for i in 0..3 {
+        assert!((s.pmf(Vec3::ZERO, Vec3::ZERO, i) - 1.0 / 3.0).abs() < 1e-6);
+    }
+    let (i, pmf) = s.sample(Vec3::ZERO, Vec3::ZERO, 0.9).unwrap();
+    assert_eq!(i, 2);
+    assert!((pmf - 1.0 / 3.0).abs() < 1e-6);
+    // One light: always it.
+    let one = vec![lights[0].clone()];
+    let s = LightSampler::bvh(&one, &g);
+    assert_eq!(
+        s.sample(vec3(0.0, 0.0, 10.0), Vec3::ZERO, 0.5).map(|x| x.0),
+        Some(0)
+    );
+    assert_eq!(s.pmf(vec3(0.0, 0.0, 10.0), Vec3::ZERO, 0), 1.0);
+}
