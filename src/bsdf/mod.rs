@@ -857,6 +857,36 @@ impl Bsdf {
     }
 }
 
+/// Whether a pair of directions is a reflection or a transmission, by the geometric normal
+/// and by the shading normal.
+///
+/// pbrt-v3 decides by the geometric normal alone and lets each lobe evaluate whatever the
+/// shading frame says, so where the two normals disagree a Lambertian lobe returns R/π for a
+/// direction below its shading hemisphere, which its sampling never produces: light sampling
+/// (and MIS) then adds energy there that BSDF sampling does not see, and a white diffuse
+/// surface with shading normals reflects more than it receives. Here a lobe that reflects
+/// (or transmits) contributes only when both normals agree that the pair reflects (or
+/// transmits), so every lobe's value vanishes wherever its sampling cannot go. Models that
+/// scatter to both sides in their own frame (hair, Fourier, thin Disney) keep the geometric
+/// test alone.
+#[derive(Clone, Copy, Debug)]
+struct Side {
+    reflect: bool,
+    shading_reflect: bool,
+}
+
+impl Side {
+    #[inline(always)]
+    fn admits(self, l: &Lobe) -> bool {
+        let lf = l.flags();
+        let both = REFLECTION | TRANSMISSION;
+        if lf & both != both && self.reflect != self.shading_reflect {
+            return false;
+        }
+        (self.reflect && lf & REFLECTION != 0) || (!self.reflect && lf & TRANSMISSION != 0)
+    }
+}
+
 /// A BSDF whose lobes live elsewhere (visible points keep theirs in per-tile pools).
 #[derive(Clone, Copy, Debug)]
 pub struct BsdfRef<'a> {
@@ -882,17 +912,24 @@ impl BsdfRef<'_> {
         if wo.z == 0.0 {
             return Rgb::BLACK;
         }
-        let reflect = wi_w.dot(self.geo.ng) * wo_w.dot(self.geo.ng) > 0.0;
+        let side = self.side(wo_w, wi_w, wo, wi);
         let mut f = Rgb::BLACK;
         for l in self.lobes {
-            let lf = l.flags();
-            if l.matches(flags)
-                && ((reflect && lf & REFLECTION != 0) || (!reflect && lf & TRANSMISSION != 0))
-            {
+            if l.matches(flags) && side.admits(l) {
                 f += l.f(wo, wi, self.mode);
             }
         }
         f
+    }
+
+    /// On which side of the surface a pair of directions lies, by the geometric normal and
+    /// by the shading normal.
+    #[inline(always)]
+    fn side(&self, wo_w: Vec3, wi_w: Vec3, wo: Vec3, wi: Vec3) -> Side {
+        Side {
+            reflect: wi_w.dot(self.geo.ng) * wo_w.dot(self.geo.ng) > 0.0,
+            shading_reflect: same_hemisphere(wo, wi),
+        }
     }
 
     /// [`Self::f`] and [`Self::pdf`] together (one change of frame, one pass over the lobes).
@@ -904,7 +941,7 @@ impl BsdfRef<'_> {
         if wo.z == 0.0 {
             return (Rgb::BLACK, 0.0);
         }
-        let reflect = wi_w.dot(self.geo.ng) * wo_w.dot(self.geo.ng) > 0.0;
+        let side = self.side(wo_w, wi_w, wo, wi);
         let mut f = Rgb::BLACK;
         let mut pdf = 0.0;
         let mut n = 0;
@@ -914,8 +951,7 @@ impl BsdfRef<'_> {
             }
             n += 1;
             pdf += l.pdf(wo, wi);
-            let lf = l.flags();
-            if (reflect && lf & REFLECTION != 0) || (!reflect && lf & TRANSMISSION != 0) {
+            if side.admits(l) {
                 f += l.f(wo, wi, self.mode);
             }
         }
@@ -986,13 +1022,10 @@ impl BsdfRef<'_> {
             pdf /= matching as f32;
         }
         if s.flags & SPECULAR == 0 {
-            let reflect = wi_w.dot(self.geo.ng) * wo_w.dot(self.geo.ng) > 0.0;
+            let side = self.side(wo_w, wi_w, wo, s.wi);
             f = Rgb::BLACK;
             for l in self.lobes {
-                let lf = l.flags();
-                if l.matches(flags)
-                    && ((reflect && lf & REFLECTION != 0) || (!reflect && lf & TRANSMISSION != 0))
-                {
+                if l.matches(flags) && side.admits(l) {
                     f += l.f(wo, s.wi, self.mode);
                 }
             }

@@ -92,7 +92,8 @@ impl LightBounds {
             let sin_x = sin_o * cos_u + self.cos_theta_o * sin_u;
             cos_sub_clamped(cos_w, sin_w, cos_x, sin_x)
         };
-        if cos_p <= self.cos_theta_e {
+        // Nothing leaves more than θe beyond the cone (θe = 0: only inside it).
+        if cos_p < self.cos_theta_e {
             return 0.0;
         }
         // The receiver's cosine, also relaxed by θu.

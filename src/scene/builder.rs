@@ -1854,12 +1854,14 @@ impl Builder {
                         "mis" => crate::integrators::direct::DirectStrategy::Mis,
                         "light" => crate::integrators::direct::DirectStrategy::Light,
                         "bsdf" => crate::integrators::direct::DirectStrategy::Bsdf,
-                        other => return Err(err(
-                            ps.loc_of("directstrategy").unwrap_or(&i.loc),
-                            format!(
+                        other => {
+                            return Err(err(
+                                ps.loc_of("directstrategy").unwrap_or(&i.loc),
+                                format!(
                                 "unknown directstrategy \"{other}\": expected mis, light or bsdf"
                             ),
-                        )),
+                            ))
+                        }
                     };
                     ps.mark_used("pixelbounds");
                     let settings = crate::integrators::path::PathSettings {
