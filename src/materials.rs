@@ -11,7 +11,7 @@
 //! | `Material "uber"` | `Kd` (0.25), `Ks` (0.25), `Kr` (0), `Kt` (0), `roughness` (0.1), `uroughness`, `vroughness`, `index`/`eta` (1.5), `opacity` (1), `remaproughness` |
 //! | `Material "substrate"` | `Kd` (0.5), `Ks` (0.5), `uroughness`, `vroughness` (0.1), `remaproughness` |
 //! | `Material "translucent"` | `Kd` (0.25), `Ks` (0.25), `reflect` (0.5), `transmit` (0.5), `roughness` (0.1), `remaproughness` |
-//! | `Material "mix"` | `namedmaterial1`, `namedmaterial2`, `amount` (0.5): lobes weighted by 1 − amount and amount |
+//! | `Material "mix"` | `namedmaterial1`, `namedmaterial2`, `amount` (0.5): lobes of the first weighted by amount, of the second by 1 − amount (as pbrt-v3) |
 //! | `Material "kdsubsurface"`, `"subsurface"` | their surface: a dielectric boundary (`Kr`, `Kt` (1), `eta` (1.33), roughness); subsurface transport is not simulated |
 //! | `Material "disney"` | `color` (0.5), `metallic`, `eta` (1.5), `roughness` (0.5), `speculartint`, `anisotropic`, `sheen`, `sheentint` (0.5), `clearcoat`, `clearcoatgloss` (1), `spectrans`, `thin`, `flatness`, `difftrans` (1) |
 //! | `Material "hair"` | `sigma_a` or `color` or `eumelanin`/`pheomelanin` (1.3), `eta` (1.55), `beta_m`, `beta_n` (0.3), `alpha` (2) |
@@ -262,16 +262,18 @@ impl Material {
                 if depth > 16 {
                     return true;
                 }
+                // pbrt-v3: `amount` weights the first material, 1 − amount the second.
                 let w = clamp0(tex.eval_rgb(amount, ctx));
                 if all[m1 as usize].bsdf_depth(all, si, ctx, tex, mode, depth + 1, b) {
-                    b.scale_lobes(clamp0(Rgb::WHITE - w));
+                    b.scale_lobes(w);
                 } else {
                     b.reset(si.ns, si.ss, si.n, mode);
                 }
                 let mut other = Bsdf::new(si.ns, si.ss, si.n, mode);
                 if all[m2 as usize].bsdf_depth(all, si, ctx, tex, mode, depth + 1, &mut other) {
+                    let w2 = clamp0(Rgb::WHITE - w);
                     for l in other.lobes() {
-                        b.add(l.scaled(w));
+                        b.add(l.scaled(w2));
                     }
                 }
                 return true;
@@ -828,7 +830,8 @@ mod tests {
             vec3(0.0, 0.3, 1.0).normalize(),
             vec3(0.5, 0.0, 1.0).normalize(),
         );
-        let want = (0.75 * 0.8 + 0.25 * 0.4) / std::f32::consts::PI;
+        // `amount` (0.25) weights the first material, as in pbrt-v3.
+        let want = (0.25 * 0.8 + 0.75 * 0.4) / std::f32::consts::PI;
         assert!((f.g - want).abs() < 1e-6, "{f:?} vs {want}");
     }
 

@@ -102,10 +102,14 @@ impl Curve {
         let dpdu = Vec3::from_array(h.dpdu);
         let dpdv = Vec3::from_array(h.dpdv);
         let ss = dpdu.normalize();
+        // pbrt-v3's error bound for curve hits: twice the width at the hit. A flat or
+        // cylinder curve is intersected as a ribbon turned towards each ray, so a ray leaving
+        // the hit in another direction sees the curve again right where it starts; only an
+        // offset of the order of the width gets it out (with less, curves shadow themselves).
+        let width = dpdv.length();
         let local = SurfaceInteraction {
             p,
-            p_error: p.abs() * crate::geometry::gamma(7)
-                + Vec3::splat(1e-4 * self.seg.widths[0].max(self.seg.widths[1])),
+            p_error: p.abs() * crate::geometry::gamma(7) + Vec3::splat(2.0 * width),
             t: h.t,
             n,
             uv: crate::geometry::vec2(h.u, h.v),

@@ -230,8 +230,10 @@ impl Builder {
         })
     }
 
-    /// An image as linear RGB: 8-bit files are sRGB-decoded (lights' image maps).
-    fn load_linear_image(
+    /// A light's image map (infinite, goniometric, projection) as pbrt-v3 reads it: float
+    /// files as stored, 8-bit files as value / 255 with no sRGB decoding (pbrt-v3's image
+    /// reader decodes nothing; only image *textures* apply their `gamma` parameter).
+    fn load_light_image(
         &self,
         path: &Path,
         floc: &Loc,
@@ -244,18 +246,11 @@ impl Builder {
             ));
         }
         let img = crate::imageio::read_image(path).map_err(|e| err(floc, e.message))?;
-        let eight = img.eight_bit;
         let texels = img
             .image
             .pixels
             .iter()
-            .map(|p| {
-                if eight {
-                    Rgb::from_array(p.map(crate::imageio::srgb_to_linear))
-                } else {
-                    Rgb::from_array(*p)
-                }
-            })
+            .map(|p| Rgb::from_array(*p))
             .collect();
         Ok((img.image.width, img.image.height, texels))
     }
@@ -1484,7 +1479,7 @@ impl Builder {
                         let floc = ps.loc_of("mapname").cloned().unwrap_or_else(|| loc.clone());
                         let path = self.resolve(dir, &file);
                         let (w, h, texels) =
-                            self.load_linear_image(&path, &floc, "environment map")?;
+                            self.load_light_image(&path, &floc, "environment map")?;
                         let texels = texels.into_iter().map(|c| c * l).collect();
                         EnvMap::new(w, h, texels)
                     }
@@ -1498,7 +1493,7 @@ impl Builder {
                     Some(file) => {
                         let floc = ps.loc_of("mapname").cloned().unwrap_or_else(|| loc.clone());
                         let path = self.resolve(dir, &file);
-                        Some(self.load_linear_image(&path, &floc, "light image")?)
+                        Some(self.load_light_image(&path, &floc, "light image")?)
                     }
                     None => None,
                 };

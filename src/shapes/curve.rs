@@ -22,9 +22,10 @@
 //! * pieces whose projection across the ray still turns by more than 60° at an end are split
 //!   further (up to [`MAX_EXTRA_DEPTH`] levels): pbrt's flatness depth is computed in 3D and
 //!   is not enough where the curve runs nearly along the ray;
-//! * ribbon normals are interpolated by a true, normalised slerp (pbrt clamps the angle to
-//!   90° and divides by zero for equal normals), and a ribbon's `dpdv` has the real width,
-//!   not the projected one;
+//! * ribbon normals are interpolated as pbrt-v3 does (the angle clamped to 90°, the slerp
+//!   weights not normalised, so a ribbon whose end normals are more than 90° apart narrows in
+//!   between), except that equal end normals, where pbrt-v3 divides by zero, interpolate
+//!   linearly;
 //! * `u` is the parameter of the whole curve (pbrt-v3 reports the segment's own `[0, 1]`), and
 //!   `dpdu` is the derivative with respect to it.
 //!
@@ -110,9 +111,9 @@ pub struct CurveHit {
     pub dpdu: [f32; 3],
     /// Derivative of the position across the curve; its length is the curve's width.
     pub dpdv: [f32; 3],
-    /// Unit geometric normal, the direction of `dpdu × dpdv`. For flat curves it faces the ray
-    /// origin; for cylinder curves it is bent across the width; for ribbons it follows the
-    /// interpolated normal.
+    /// Unit geometric normal, the direction of `dpdu × dpdv` (pbrt-v3's). For flat curves it
+    /// points along the ray (away from its origin); for cylinder curves it is bent across the
+    /// width, sideways at the edges; for ribbons it follows the interpolated normal.
     pub n: [f32; 3],
 }
 
@@ -301,10 +302,15 @@ struct Ribbon {
 }
 
 impl Ribbon {
+    /// pbrt-v3's interpolation: the angle between the unit end normals is clamped to
+    /// [0°, 90°] (acos of the dot product clamped to [0, 1]) and the slerp weights are applied
+    /// without normalising, so normals more than 90° apart give a normal that shrinks, and
+    /// a ribbon that narrows, in between. Equal normals (where pbrt-v3 divides by zero) give
+    /// the linear limit.
     fn new(n0: V3, n1: V3) -> Ribbon {
         let n0 = normalize(n0).unwrap_or([0.0, 0.0, 1.0]);
         let n1 = normalize(n1).unwrap_or(n0);
-        let angle = clamp(dot(n0, n1), -1.0, 1.0).acos();
+        let angle = clamp(dot(n0, n1), 0.0, 1.0).acos();
         let s = angle.sin();
         Ribbon {
             n0,
@@ -314,16 +320,15 @@ impl Ribbon {
         }
     }
 
-    /// Unit normal at segment-local parameter `u`.
+    /// The (not normalised) normal at segment-local parameter `u`.
     fn at(&self, u: f64) -> V3 {
-        let n = if self.inv_sin > 0.0 {
+        if self.inv_sin > 0.0 {
             let a = ((1.0 - u) * self.angle).sin() * self.inv_sin;
             let b = (u * self.angle).sin() * self.inv_sin;
             add(scale(self.n0, a), scale(self.n1, b))
         } else {
             lerp3(u, self.n0, self.n1)
-        };
-        normalize(n).unwrap_or(self.n0)
+        }
     }
 }
 
@@ -634,46 +639,47 @@ impl CurveSegment {
         } else {
             tangent
         };
-        let facing_across = || {
-            let s = cross(t_unit, ez);
-            if length(s) > 1e-9 {
-                normalize(s).unwrap_or(ey)
+        // pbrt-v3's frame: `left` is the tangent turned a quarter turn about the ray (to the
+        // left seen along it); v grows towards the left edge.
+        let left = {
+            let l = cross(ez, t_unit);
+            if length(l) > 1e-9 {
+                normalize(l).unwrap_or(ey)
             } else {
                 any_perpendicular(t_unit)
             }
         };
-        let s = match &ctx.ribbon {
-            Some(r) => {
-                let b = cross(r.at(leaf.u), t_unit);
-                if length(b) > 1e-9 {
-                    normalize(b).unwrap_or_else(facing_across)
-                } else {
-                    facing_across()
-                }
-            }
-            None => facing_across(),
-        };
-        // v: signed distance across the curve, relative to the width used by the hit test.
         let offset = add(scale(ex, -leaf.pc[0]), scale(ey, -leaf.pc[1]));
         let dist = (leaf.pc[0] * leaf.pc[0] + leaf.pc[1] * leaf.pc[1]).sqrt();
-        let signed = if dot(offset, s) >= 0.0 { dist } else { -dist };
+        let signed = if dot(offset, left) >= 0.0 {
+            dist
+        } else {
+            -dist
+        };
         let v = clamp01(0.5 + signed / leaf.hit_width);
+        let normal_of = |dpdv: V3| normalize(cross(t_unit, dpdv)).unwrap_or(ez);
 
         let (dpdv, n) = match self.ty {
             CurveType::Flat => {
-                let dpdv = scale(s, leaf.hit_width);
-                (dpdv, normalize(cross(t_unit, s)).unwrap_or(scale(ez, -1.0)))
+                let dpdv = scale(left, leaf.hit_width);
+                (dpdv, normal_of(dpdv))
             }
             CurveType::Cylinder => {
-                let nf = normalize(cross(t_unit, s)).unwrap_or(scale(ez, -1.0));
+                // pbrt-v3 turns dpdv about the tangent by −θ, θ = (v − ½)·180°.
                 let theta = (v - 0.5) * PI;
                 let (st, ct) = theta.sin_cos();
-                let dpdv = scale(sub(scale(s, ct), scale(nf, st)), leaf.hit_width);
-                (dpdv, add(scale(nf, ct), scale(s, st)))
+                let dpdv = scale(
+                    sub(scale(left, ct), scale(cross(t_unit, left), st)),
+                    leaf.hit_width,
+                );
+                (dpdv, normal_of(dpdv))
             }
             CurveType::Ribbon => {
-                let dpdv = scale(s, ctx.width_at(leaf.u));
-                (dpdv, normalize(cross(t_unit, s)).unwrap_or(scale(ez, -1.0)))
+                // dpdv across the ribbon, as long as the (projected) width of the hit test.
+                let r = ctx.ribbon.as_ref().map(|r| r.at(leaf.u)).unwrap_or(ez);
+                let across = normalize(cross(r, t_unit)).unwrap_or(left);
+                let dpdv = scale(across, leaf.hit_width);
+                (dpdv, normal_of(dpdv))
             }
         };
         let hit = CurveHit {
@@ -845,8 +851,8 @@ mod tests {
                 );
                 assert!(close((h.v as f64 - 0.5).abs(), (y / w).abs() as f64, 1e-4));
                 assert!(close(h.p[0] as f64, x as f64, 1e-6) && close(h.p[2] as f64, 0.0, 1e-5));
-                // Facing the ray.
-                assert!(close(h.n[2] as f64, -1.0, 1e-6), "n = {:?}", h.n);
+                // Along the ray, as pbrt-v3's dpdu × dpdv.
+                assert!(close(h.n[2] as f64, 1.0, 1e-6), "n = {:?}", h.n);
                 assert!(close(length(to64(h.dpdv)), w as f64, 1e-6));
                 // du = 1 over the whole curve: |dpdu| = 2 (chord length).
                 assert!(close(length(to64(h.dpdu)), 2.0, 1e-5));
@@ -895,17 +901,17 @@ mod tests {
         assert!(seg
             .intersect([0.0, 0.0, -5.0], [0.0, 0.0, -1.0], 100.0)
             .is_none());
-        // From the other side the flat curve still faces the ray.
+        // From the other side the flat curve still turns to the ray (its normal along it).
         let h = seg
             .intersect([0.3, 0.0, 5.0], [0.0, 0.0, -2.0], 100.0)
             .unwrap();
-        assert!(close(h.t as f64, 2.5, 1e-5) && close(h.n[2] as f64, 1.0, 1e-6));
+        assert!(close(h.t as f64, 2.5, 1e-5) && close(h.n[2] as f64, -1.0, 1e-6));
         // Oblique view: the flat curve turns to face the ray, width measured across the ray.
         let d = normalize([0.0, 1.0, 1.0]).unwrap();
         let o = sub([0.2, 0.0, 0.0], scale(d, 3.0));
         let h = seg.intersect(to32(o), to32(d), 100.0).unwrap();
         assert!(close(h.t as f64, 3.0, 1e-5));
-        assert!(dot(to64(h.n), d) < -0.999);
+        assert!(dot(to64(h.n), d) > 0.999);
     }
 
     #[test]
@@ -971,7 +977,7 @@ mod tests {
         let seg = straight("cylinder", w, &[]);
         let d = [0.0f64, 0.0, 1.0];
         let centre = seg.intersect([0.3, 0.0, -5.0], to32(d), 100.0).unwrap();
-        assert!(close(centre.n[2] as f64, -1.0, 1e-5));
+        assert!(close(centre.n[2] as f64, 1.0, 1e-5));
         let mut prev_v = -1.0;
         for i in 0..=20 {
             let y = -0.099 + 0.0099 * i as f32;
@@ -982,10 +988,10 @@ mod tests {
             assert!(dot(n, to64(h.dpdv)).abs() < 1e-5);
             let c = normalize(cross(to64(h.dpdu), to64(h.dpdv))).unwrap();
             assert!(dot(c, n) > 0.99999);
-            // Round profile: n·(-d) = cos(θ), θ = (v - 1/2) π.
+            // Round profile (pbrt-v3's, seen from behind): n·d = cos(θ), θ = (v - 1/2) π.
             let theta = (h.v as f64 - 0.5) * PI;
-            assert!(close(-n[2], theta.cos(), 1e-4), "v {} n {:?}", h.v, n);
-            assert!(dot(n, d) <= 1e-6);
+            assert!(close(n[2], theta.cos(), 1e-4), "v {} n {:?}", h.v, n);
+            assert!(dot(n, d) >= -1e-6);
             assert!(h.v as f64 != prev_v);
             prev_v = h.v as f64;
         }
@@ -1227,7 +1233,7 @@ mod tests {
                 assert!(close(length(n), 1.0, 1e-5));
                 assert!(dot(n, to64(h.dpdu)).abs() < 1e-4 * length(to64(h.dpdu)));
                 if ty == "flat" {
-                    assert!(dot(n, d) <= 1e-6);
+                    assert!(dot(n, d) >= -1e-6);
                 }
                 // u is consistent with the hit point.
                 let cu = to64(seg.eval(h.u));
@@ -1291,7 +1297,9 @@ mod tests {
                             let t = normalize(to64(h.dpdu)).unwrap();
                             let perp = normalize(sub(nh, scale(t, dot(nh, t)))).unwrap();
                             assert!(dot(to64(h.n), perp) > 0.999);
-                            assert!(close(length(to64(h.dpdv)), w as f64, 1e-5));
+                            // As long as the hit test's width: w |n · d| (pbrt-v3).
+                            let want = w as f64 * dot(nh, d).abs();
+                            assert!(close(length(to64(h.dpdv)), want, 1e-4));
                         }
                     }
                 }

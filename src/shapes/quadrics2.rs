@@ -16,13 +16,15 @@
 //! * hyperboloid: the segment `p1 + v (p2 - p1)` rotated by `φ` about the z axis.
 //!
 //! Differences from pbrt-v3:
-//! * the hyperboloid is intersected as the exact surface swept by the segment,
-//!   `x² + y² = k2 z² + k1 z + k0` ([`Hyperboloid::implicit_coefficients`]); pbrt-v3's
-//!   `a (x² + y²) − c z² = 1` fit is only right when the segment's closest approach to the
-//!   axis is at `z = 0`, and its fitting loop never terminates for cones such as the default
-//!   `p1 = (0,0,0), p2 = (1,1,1)`. Horizontal segments (flat annuli) are supported too;
-//! * the hyperboloid's area is the exact closed-form integral (pbrt-v3's formula is wrong in
-//!   general);
+//! * the hyperboloid is pbrt-v3's surface `a (x² + y²) − c z² = 1`, fitted through p2 and a
+//!   point further along the line as pbrt-v3 does (the scenes were made with it, although it
+//!   is the surface swept by the segment only when the segment's closest approach to the axis
+//!   is at `z = 0`), except where pbrt-v3's fitting loop never ends (cones such as the default
+//!   `p1 = (0,0,0), p2 = (1,1,1)`) or degenerates (horizontal segments): there the exact
+//!   surface swept by the segment, `x² + y² = k2 z² + k1 z + k0`, is used
+//!   ([`Hyperboloid::implicit_coefficients`]), and horizontal segments give flat annuli;
+//! * the hyperboloid's area is the surface's true area (in closed form for the swept
+//!   surface, by quadrature for pbrt-v3's fit; pbrt-v3's formula is wrong in general);
 //! * rays parallel to the paraboloid's axis (a linear equation) and points at the cone apex
 //!   or paraboloid apex give finite results (pbrt-v3 divides by zero);
 //! * `sample_area` exists (pbrt-v3 has none): `u[0]` gives `φ` uniformly, and `v` solves
@@ -94,6 +96,36 @@ pub struct Hyperboloid {
     pub z_min: f32,
     /// Highest z (derived).
     pub z_max: f32,
+    /// pbrt-v3's surface `x² + y² = k2 z² + k0`, as `(k2, k0)`, when its construction from
+    /// p1 and p2 succeeds and differs from the surface swept by the segment.
+    fit: Option<(f64, f64)>,
+}
+
+/// pbrt-v3's fit of `a (x² + y²) − c z² = 1` to the segment, as `(k2, k0)` of
+/// `x² + y² = k2 z² + k0`: through p2 and a point found by stepping from p1 along the line,
+/// `pp = p1 + 2k (p2 − p1)`, until `a` is finite (in single precision, as pbrt-v3 computes
+/// it). None where pbrt-v3 would never finish, or finds a = 0.
+fn pbrt_hyperboloid_fit(p1: [f32; 3], p2: [f32; 3]) -> Option<(f64, f64)> {
+    let (mut a, mut b) = (p1, p2);
+    if b[2] == 0.0 {
+        std::mem::swap(&mut a, &mut b);
+    }
+    let mut pp = a;
+    for _ in 0..64 {
+        for k in 0..3 {
+            pp[k] += 2.0 * (b[k] - a[k]);
+        }
+        let xy1 = pp[0] * pp[0] + pp[1] * pp[1];
+        let xy2 = b[0] * b[0] + b[1] * b[1];
+        let z2 = b[2] * b[2];
+        let ah =
+            (1.0 / xy1 - (pp[2] * pp[2]) / (xy1 * z2)) / (1.0 - (xy2 * pp[2] * pp[2]) / (xy1 * z2));
+        let ch = (ah * xy2 - 1.0) / z2;
+        if ah.is_finite() && ch.is_finite() {
+            return (ah != 0.0).then(|| ((ch / ah) as f64, (1.0 / ah) as f64));
+        }
+    }
+    None
 }
 
 fn radians_clamped(deg: f32) -> f32 {
@@ -392,14 +424,96 @@ impl Hyperboloid {
     pub fn new(p1: [f32; 3], p2: [f32; 3], phimax_deg: f32) -> Hyperboloid {
         let r1 = (p1[0] as f64).hypot(p1[1] as f64);
         let r2 = (p2[0] as f64).hypot(p2[1] as f64);
-        Hyperboloid {
+        let mut h = Hyperboloid {
             p1,
             p2,
             phi_max: radians_clamped(phimax_deg),
             r_max: r1.max(r2) as f32,
             z_min: p1[2].min(p2[2]),
             z_max: p1[2].max(p2[2]),
+            fit: None,
+        };
+        h.fit = h.make_fit();
+        h
+    }
+
+    /// pbrt-v3's surface, when its construction succeeds, the segment is not horizontal and
+    /// the result is not already the swept surface (a waist at z = 0).
+    fn make_fit(&self) -> Option<(f64, f64)> {
+        let s = self.seg()?;
+        if s.flat {
+            return None;
         }
+        let (k2, k0) = pbrt_hyperboloid_fit(self.p1, self.p2)?;
+        let [e2, e1, e0] = self.swept_coefficients()?;
+        let tol = 1e-6 * (e2.abs() + e0.abs() + e1.abs());
+        if (k2 - e2).abs() <= tol && e1.abs() <= tol && (k0 - e0).abs() <= tol {
+            return None;
+        }
+        let fit = (k2, k0);
+        let total = Self::fit_area_to(&s, fit, 1.0);
+        (total > 0.0 && total.is_finite()).then_some(fit)
+    }
+
+    /// Area of pbrt-v3's surface per unit v (whole azimuth range): with `ρ² = k2 z² + k0`,
+    /// `|∂p/∂φ × ∂p/∂v| = ρ √(ρ'² + Δz²) = |Δz| √(k2 (1 + k2) z² + k0)` where the surface
+    /// exists (ρ² > 0).
+    fn fit_density(s: &Seg, (k2, k0): (f64, f64), v: f64) -> f64 {
+        let z = s.z1 + v * s.dl[2];
+        if k2 * z * z + k0 <= 0.0 {
+            return 0.0;
+        }
+        s.pm * s.dl[2].abs() * (k2 * (1.0 + k2) * z * z + k0).max(0.0).sqrt()
+    }
+
+    /// Area of pbrt-v3's surface between v = 0 and `v`: Gauss–Legendre (16 panels × 4 nodes)
+    /// on each piece where the surface exists. The density is smooth there but jumps to zero
+    /// where ρ² = k2 z² + k0 changes sign (a hyperboloid of two sheets), so the pieces end at
+    /// those heights.
+    fn fit_area_to(s: &Seg, fit: (f64, f64), v: f64) -> f64 {
+        const X: [f64; 4] = [
+            -0.861_136_311_594_053,
+            -0.339_981_043_584_856,
+            0.339_981_043_584_856,
+            0.861_136_311_594_053,
+        ];
+        const W: [f64; 4] = [
+            0.347_854_845_137_454,
+            0.652_145_154_862_546,
+            0.652_145_154_862_546,
+            0.347_854_845_137_454,
+        ];
+        let (k2, k0) = fit;
+        let mut cuts = [0.0, v, v, v];
+        if k2 != 0.0 && -k0 / k2 > 0.0 {
+            let zr = (-k0 / k2).sqrt();
+            for (i, z) in [-zr, zr].into_iter().enumerate() {
+                let vc = (z - s.z1) / s.dl[2];
+                cuts[i + 1] = if vc > 0.0 && vc < v { vc } else { v };
+            }
+        }
+        cuts[1..3].sort_by(f64::total_cmp);
+        let mut sum = 0.0;
+        for w in cuts.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            if b <= a {
+                continue;
+            }
+            let panels = 16;
+            let h = (b - a) / panels as f64;
+            for k in 0..panels {
+                let mid = a + (k as f64 + 0.5) * h;
+                for (x, wt) in X.iter().zip(W) {
+                    sum += wt * Self::fit_density(s, fit, mid + 0.5 * h * x) * 0.5 * h;
+                }
+            }
+        }
+        sum
+    }
+
+    /// True when the surface is pbrt-v3's fit rather than the one swept by the segment.
+    pub fn uses_pbrt_fit(&self) -> bool {
+        self.fit.is_some()
     }
 
     fn seg(&self) -> Option<Seg> {
@@ -431,13 +545,25 @@ impl Hyperboloid {
         })
     }
 
-    /// Coefficients `[k2, k1, k0]` of the exact implicit surface `x² + y² = k2 z² + k1 z + k0`
-    /// swept by the segment (`None` when the segment is horizontal or degenerate).
+    /// Coefficients `[k2, k1, k0]` of the implicit surface `x² + y² = k2 z² + k1 z + k0`
+    /// that is intersected (`None` when the segment is horizontal or degenerate): pbrt-v3's
+    /// fit `a (x² + y²) − c z² = 1` when it exists (k1 = 0), else the surface swept by the
+    /// segment.
     ///
-    /// pbrt-v3 instead fits `a (x² + y²) − c z² = 1` through two points of the line, which is
-    /// only the swept surface when the line's closest approach to the axis is at `z = 0`
-    /// (and its fitting loop never ends for cones such as the default `p1 = (0,0,0)`).
+    /// pbrt-v3's fit passes through p2 and another point of the line, and is the swept
+    /// surface only when the line's closest approach to the axis is at `z = 0`; scenes were
+    /// made with it, so it is used. Its loop never ends for cones such as the default
+    /// `p1 = (0,0,0)`, `p2 = (1,1,1)` (and it degenerates for horizontal segments): there the
+    /// swept surface is used.
     pub fn implicit_coefficients(&self) -> Option<[f64; 3]> {
+        match self.fit {
+            Some((k2, k0)) => Some([k2, 0.0, k0]),
+            None => self.swept_coefficients(),
+        }
+    }
+
+    /// Coefficients of the exact surface swept by the segment.
+    pub fn swept_coefficients(&self) -> Option<[f64; 3]> {
         let s = self.seg()?;
         if s.flat {
             return None;
@@ -600,6 +726,9 @@ impl Hyperboloid {
     /// Exact surface area (closed-form integral of `|dpdu × dpdv|`). pbrt-v3's hyperboloid area
     /// formula is not used: it is only correct for special configurations.
     pub fn area(&self) -> f32 {
+        if let (Some(fit), Some(s)) = (self.fit, self.seg()) {
+            return Self::fit_area_to(&s, fit, 1.0) as f32;
+        }
         match self.seg() {
             Some(s) => Self::area_cdf(&s).total as f32,
             None => 0.0,
@@ -630,6 +759,9 @@ impl Hyperboloid {
     /// `u[0]` picks the azimuth, `u[1]` inverts the area CDF along `v`.
     pub fn sample_area(&self, u: [f32; 2]) -> Option<([f32; 3], [f32; 3], f32)> {
         let s = self.seg()?;
+        if let Some(fit) = self.fit {
+            return self.sample_fit(&s, fit, u);
+        }
         let a = Self::area_cdf(&s);
         if !(a.total > 0.0 && a.total.is_finite()) {
             return None;
@@ -642,6 +774,40 @@ impl Hyperboloid {
         );
         let (p, phi) = Self::point(&s, clamp01(u[0] as f64), v);
         sample_result(p, self.derivs(p, phi), a.total)
+    }
+}
+
+impl Hyperboloid {
+    /// Area sampling of pbrt-v3's surface: v by inverting its area along v, φ uniform from
+    /// the segment's azimuth at that height.
+    fn sample_fit(
+        &self,
+        s: &Seg,
+        fit: (f64, f64),
+        u: [f32; 2],
+    ) -> Option<([f32; 3], [f32; 3], f32)> {
+        let total = Self::fit_area_to(s, fit, 1.0);
+        if !(total > 0.0 && total.is_finite()) {
+            return None;
+        }
+        let inv = 1.0 / total;
+        let v = invert_cdf(
+            clamp01(u[1] as f64),
+            |v| Self::fit_area_to(s, fit, v) * inv,
+            |v| Self::fit_density(s, fit, v) * inv,
+        );
+        let z = s.z1 + v * s.dl[2];
+        let rho = (fit.0 * z * z + fit.1).max(0.0).sqrt();
+        let q = Self::q_at(s, v);
+        let base = if q == [0.0, 0.0] {
+            0.0
+        } else {
+            q[1].atan2(q[0])
+        };
+        let phi = clamp01(u[0] as f64) * s.pm;
+        let a = base + phi;
+        let p = [rho * a.cos(), rho * a.sin(), z];
+        sample_result(p, self.derivs(p, phi), total)
     }
 }
 
@@ -1050,6 +1216,111 @@ mod tests {
         }
     }
 
+    /// The shapes whose surface is swept by their parameterisation (pbrt-v3's hyperboloid
+    /// fit is tested on its own).
+    fn swept_shapes() -> Vec<Q> {
+        shapes()
+            .into_iter()
+            .filter(|q| !matches!(q, Q::H(h) if h.uses_pbrt_fit()))
+            .collect()
+    }
+
+    #[test]
+    fn pbrt_fit_hyperboloids() {
+        // The hyperboloids of hackmad-tests/shapes/all-shapes.pbrt, and the default cone
+        // (where pbrt-v3's construction never ends: the swept surface is used).
+        assert!(!Hyperboloid::new([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], 360.0).uses_pbrt_fit());
+        let mut rng = Rng(4);
+        for (p1, p2) in [
+            ([3.0, 1.2, 1.0], [0.65, -0.5, -1.0]),
+            ([3.0, 1.2, 1.0], [1.0, -0.5, -1.0]),
+            ([1.0, 0.0, 1.0], [1.0, 1.0, 2.0]),
+        ] {
+            let h = Hyperboloid::new(p1, p2, 270.0);
+            assert!(h.uses_pbrt_fit());
+            let [k2, _, k0] = h.implicit_coefficients().unwrap();
+            let f = |p: V3| p[0] * p[0] + p[1] * p[1] - k2 * p[2] * p[2] - k0;
+            // Through p2 (pbrt-v3's construction).
+            assert!(f(to64(p2)).abs() < 1e-5 * (1.0 + k0.abs()), "{h:?}");
+            // Hits lie on the surface, inside the z range.
+            let mut hits = 0;
+            for _ in 0..2000 {
+                let o = [
+                    rng.range(-6.0, 6.0),
+                    rng.range(-6.0, 6.0),
+                    rng.range(-6.0, 6.0),
+                ];
+                let t = [
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                ];
+                let d = sub(t, o);
+                if let Some(hit) = h.intersect(o, d, 1.0) {
+                    hits += 1;
+                    assert!(f(hit.p).abs() < 1e-6 * (1.0 + dot(hit.p, hit.p)));
+                    assert!(hit.p[2] >= h.z_min as f64 - 1e-6 && hit.p[2] <= h.z_max as f64 + 1e-6);
+                }
+            }
+            assert!(hits > 50, "{h:?}: {hits} hits");
+            // Area against a fine tessellation of the surface (independent of the closed
+            // form): rings at 400 heights, 400 azimuths, of the surface of revolution.
+            let s = h.seg().unwrap();
+            let (nz, nphi) = (400usize, 400usize);
+            let ring = |v: f64, phi: f64| {
+                let z = s.z1 + v * s.dl[2];
+                let rho = (k2 * z * z + k0).max(0.0).sqrt();
+                [rho * phi.cos(), rho * phi.sin(), z]
+            };
+            let mut band = vec![0.0f64; nz];
+            for (i, b) in band.iter_mut().enumerate() {
+                for j in 0..nphi {
+                    let (v0, v1) = (i as f64 / nz as f64, (i + 1) as f64 / nz as f64);
+                    let (a0, a1) = (
+                        s.pm * j as f64 / nphi as f64,
+                        s.pm * (j + 1) as f64 / nphi as f64,
+                    );
+                    let (p00, p01, p10, p11) =
+                        (ring(v0, a0), ring(v0, a1), ring(v1, a0), ring(v1, a1));
+                    *b += 0.5 * length(cross(sub(p01, p00), sub(p10, p00)))
+                        + 0.5 * length(cross(sub(p01, p11), sub(p10, p11)));
+                }
+            }
+            let total: f64 = band.iter().sum();
+            let a = h.area() as f64;
+            assert!(
+                close(a, total, 1e-3 * total),
+                "{h:?}: area {a}, tessellated {total}"
+            );
+            // Samples lie on the surface and spread over heights in proportion to area.
+            let n = 40_000;
+            let bins = 10;
+            let mut count = vec![0usize; bins];
+            for _ in 0..n {
+                let (p, _, pdf) = h
+                    .sample_area([rng.next() as f32, rng.next() as f32])
+                    .unwrap();
+                assert!(close(pdf as f64, 1.0 / a, 1e-5 / a));
+                let p = to64(p);
+                assert!(f(p).abs() < 1e-4 * (1.0 + dot(p, p)), "{h:?}: {p:?}");
+                let v = ((p[2] - s.z1) / s.dl[2]).clamp(0.0, 1.0 - 1e-12);
+                count[(v * bins as f64) as usize] += 1;
+            }
+            let mut chi2 = 0.0;
+            for (k, &c) in count.iter().enumerate() {
+                let per = nz / bins;
+                let e = n as f64 * band[k * per..(k + 1) * per].iter().sum::<f64>() / total;
+                if e < 1e-9 {
+                    assert_eq!(c, 0, "{h:?}: samples where the surface does not exist");
+                    continue;
+                }
+                chi2 += (c as f64 - e).powi(2) / e;
+            }
+            // 9 degrees of freedom: P(χ² > 27.9) = 0.001.
+            assert!(chi2 < 27.9, "{h:?}: chi² {chi2} ({count:?})");
+        }
+    }
+
     fn shapes() -> Vec<Q> {
         vec![
             Q::C(Cone::new(1.0, 1.0, 360.0)),
@@ -1194,17 +1465,21 @@ mod tests {
             .intersect([-3.0, 0.0, 0.5], [1.0, 0.0, 0.0], 10.0)
             .unwrap();
         assert!(close(h.t, 3.0 - 1.25f64.sqrt(), 1e-12));
-        // Waist off z = 0: x² + y² = 1 + (z − 1)² (pbrt's fit would not even contain p1).
+        // Waist off z = 0: pbrt-v3's fit through p2 = (1, 1, 2) and pp = p1 + 2 (p2 − p1)
+        // = (1, 2, 3): a = −2.5, c = −1.5 by hand, so x² + y² = 0.6 z² − 0.4 (which misses
+        // p1; the swept surface would be x² + y² = 1 + (z − 1)²).
         let off = Hyperboloid::new([1.0, 0.0, 1.0], [1.0, 1.0, 2.0], 360.0);
-        assert!(off.pbrt_implicit_ac().is_none());
+        assert!(off.uses_pbrt_fit());
+        let [k2, k1, k0] = off.implicit_coefficients().unwrap();
+        assert!(close(k2, 0.6, 1e-6) && k1 == 0.0 && close(k0, -0.4, 1e-6));
         let h = off
             .intersect([-3.0, 0.0, 1.5], [1.0, 0.0, 0.0], 10.0)
             .unwrap();
-        assert!(close(h.t, 3.0 - 1.25f64.sqrt(), 1e-12));
+        assert!(close(h.t, 3.0 - 0.95f64.sqrt(), 1e-6));
         let h = off
             .intersect([-3.0, 0.0, 1.0], [1.0, 0.0, 0.0], 10.0)
             .unwrap();
-        assert!(close(h.t, 2.0, 1e-12));
+        assert!(close(h.t, 3.0 - 0.2f64.sqrt(), 1e-6));
         // Cylinder, both roots with φ clipping.
         let cyl = Hyperboloid::new([1.0, 0.0, 0.0], [1.0, 0.0, 1.0], 180.0);
         let h = cyl
@@ -1249,7 +1524,7 @@ mod tests {
     #[test]
     fn random_rays_through_surface_points() {
         let mut rng = Rng(1);
-        for q in shapes() {
+        for q in swept_shapes() {
             let is_flat = matches!(q, Q::H(h) if h.implicit_coefficients().is_none());
             let mut exact = 0;
             for _ in 0..400 {
@@ -1357,7 +1632,7 @@ mod tests {
 
     #[test]
     fn area_matches_numerical_integration() {
-        for q in shapes() {
+        for q in swept_shapes() {
             let num = integrate(&q, 0.0, 1.0, 0.0, 1.0, 16, 4000);
             let a = q.area() as f64;
             assert!(close(a, num, 2e-5 * num), "{q:?} area {a} numeric {num}");
@@ -1396,7 +1671,7 @@ mod tests {
         const NU: usize = 8;
         const NV: usize = 12;
         const N: usize = 60_000;
-        for q in shapes() {
+        for q in swept_shapes() {
             let area = q.area() as f64;
             let mut hist = [[0usize; NV]; NU];
             for _ in 0..N {
