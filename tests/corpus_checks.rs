@@ -107,8 +107,8 @@ fn compare(a: &Image, b: &Image) -> Vec<String> {
     problems
 }
 
-/// Scenes whose feature is still being built (motion blur, subsurface scattering).
-const PENDING: &[&str] = &["rs_pbrt-tests__blurred", "figures__f11-15"];
+/// Scenes whose feature is still being built (subsurface scattering).
+const PENDING: &[&str] = &["figures__f11-15"];
 
 #[test]
 fn check_scenes_match_pbrt_v3() {

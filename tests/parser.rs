@@ -606,13 +606,10 @@ CoordSysTransform "five"
 ActiveTransform All
 Shape "sphere""##,
     ));
+    // Rays at time 0 see the start transform; the shape moves (motion blur).
     assert_hit_t(&s, [0.0, 0.0, -10.0], [0.0, 0.0, 1.0], 9.0);
-    assert_eq!(
-        warnings_with(&s, "animated").len(),
-        1,
-        "{}",
-        all_warnings(&s)
-    );
+    assert!(s.has_motion);
+    assert_no_warnings(&s);
 }
 
 #[test]
@@ -669,26 +666,29 @@ Shape "sphere""##,
 
 #[test]
 fn directive_active_transform_start_end_all() {
-    // Only the start transform moves: shapes use it (with one warning about motion).
+    // Only the start transform moves: rays at time 0 see it, and the shapes move.
     let s = load(&world(
         "ActiveTransform StartTime\nTranslate 0 0 5\nActiveTransform All\nShape \"sphere\"\nShape \"disk\"",
     ));
     assert_hit_t(&s, [0.0, 0.0, -10.0], [0.0, 0.0, 1.0], 14.0);
-    assert_eq!(
-        warnings_with(&s, "animated").len(),
-        1,
-        "{}",
-        all_warnings(&s)
-    );
+    assert!(s.has_motion);
+    assert_no_warnings(&s);
 
     // Only the end transform moves: the start transform stays the identity.
     let s = load(&world(
         "ActiveTransform EndTime\nTranslate 0 0 5\nActiveTransform All\nShape \"sphere\"",
     ));
     assert_hit_t(&s, [0.0, 0.0, -10.0], [0.0, 0.0, 1.0], 9.0);
-    let w = warnings_with(&s, "animated");
-    assert_eq!(w.len(), 1, "{}", all_warnings(&s));
-    assert_eq!(w[0].loc.as_ref().map(|l| l.line), Some(5));
+    assert!(s.has_motion);
+    // At time 1 the sphere has moved to z = 5.
+    let r = caustica::geometry::Ray::new(
+        caustica::geometry::vec3(0.0, 0.0, -10.0),
+        caustica::geometry::vec3(0.0, 0.0, 1.0),
+        f32::INFINITY,
+    )
+    .at_time(1.0);
+    let t = s.geometry.intersect(&r).map(|h| h.t);
+    assert!(t.is_some_and(|t| (t - 14.0).abs() < 1e-3), "{t:?}");
 
     // With All, both move together: no motion, no warning.
     let s = load(&world(

@@ -137,10 +137,32 @@ impl Curve {
 pub struct Instance {
     /// index into [`Geometry::object_sets`]
     pub set: u32,
-    /// world to instance space
+    /// world to instance space (at the start of the motion, for a moving instance)
     pub world_to_instance: Transform,
-    /// instance to world space
+    /// instance to world space (likewise)
     pub instance_to_world: Transform,
+    /// instance to world space over time, for an instance that moves during the shutter
+    pub motion: Option<Box<crate::geometry::animated::AnimatedTransform>>,
+}
+
+impl Instance {
+    /// A ray in instance space.
+    #[inline]
+    fn to_instance(&self, ray: &Ray) -> Ray {
+        match &self.motion {
+            None => self.world_to_instance.ray(ray),
+            Some(m) => m.at(ray.time).inverse().ray(ray),
+        }
+    }
+
+    /// Instance to world space at `time`.
+    #[inline]
+    fn to_world_at(&self, time: f32) -> Transform {
+        match &self.motion {
+            None => self.instance_to_world,
+            Some(m) => m.at(time),
+        }
+    }
 }
 
 /// All the scene's geometry.
@@ -284,8 +306,11 @@ pub fn prim_bounds(g: &Geometry, s: ShapeRef, object_sets: &[PrimSet]) -> Bounds
         }
         ShapeRef::Instance(k) => {
             let inst = &g.instances[k as usize];
-            inst.instance_to_world
-                .bounds(&object_sets[inst.set as usize].bounds())
+            let b = object_sets[inst.set as usize].bounds();
+            match &inst.motion {
+                None => inst.instance_to_world.bounds(&b),
+                Some(m) => m.motion_bounds(&b),
+            }
         }
     }
 }
@@ -462,7 +487,7 @@ impl Geometry {
             }
             PrimGeom::Instance(k) => {
                 let inst = &self.instances[k as usize];
-                let r = inst.world_to_instance.ray(ray);
+                let r = inst.to_instance(ray);
                 let set = &self.object_sets[inst.set as usize];
                 self.intersect_set(set, &r, t_max, hit, k)
             }
@@ -552,7 +577,7 @@ impl Geometry {
             PrimGeom::Curve(c) => self.curves[c as usize].intersect(ray).is_some(),
             PrimGeom::Instance(k) => {
                 let inst = &self.instances[k as usize];
-                let r = inst.world_to_instance.ray(ray);
+                let r = inst.to_instance(ray);
                 self.occluded_set(&self.object_sets[inst.set as usize], &r)
             }
         }
@@ -571,7 +596,7 @@ impl Geometry {
             (*ray, None)
         } else {
             let inst = &self.instances[hit.instance as usize];
-            (inst.world_to_instance.ray(ray), Some(inst))
+            (inst.to_instance(ray), Some(inst))
         };
         let mut si = match info.shape {
             ShapeRef::Triangle { mesh, tri } => {
@@ -588,12 +613,13 @@ impl Geometry {
             ShapeRef::Instance(_) => unreachable!("instances are resolved during traversal"),
         };
         if let Some(inst) = inst {
-            si = transform_interaction(&inst.instance_to_world, &si);
+            si = transform_interaction(&inst.to_world_at(ray.time), &si);
             si.wo = -ray.d.normalize_near_unit();
         }
         si.material = info.material;
         si.area_light = info.area_light;
         si.t = hit.t;
+        si.time = ray.time;
         si
     }
 }

@@ -50,6 +50,10 @@ pub struct Camera {
     /// pinhole perspective rays in closed form (computed at construction: the fields above
     /// are not to be changed afterwards)
     pinhole: Option<Pinhole>,
+    /// `shutteropen`, `shutterclose` (0, 1)
+    pub shutter: [f32; 2],
+    /// camera to world over time, when the camera moves (`camera_to_world` is its start)
+    pub motion: Option<Box<crate::geometry::animated::AnimatedTransform>>,
 }
 
 /// A pinhole perspective camera's rays: raster (x, y) has world direction
@@ -151,7 +155,37 @@ impl Camera {
             dy_camera,
             lens_system: None,
             pinhole,
+            shutter: [0.0, 1.0],
+            motion: None,
         })
+    }
+
+    /// The time of a camera ray for a sample `u` in [0, 1): within the shutter interval.
+    #[inline]
+    pub fn time(&self, u: f32) -> f32 {
+        self.shutter[0] + u * (self.shutter[1] - self.shutter[0])
+    }
+
+    /// A camera ray (made with the start transform) moved to `time`: for a moving camera,
+    /// placed by its transform at that time.
+    pub fn retime(&self, ray: Ray, time: f32) -> Ray {
+        match &self.motion {
+            None => ray.at_time(time),
+            Some(m) => {
+                let local = self.camera_to_world.inverse().ray(&ray);
+                let w = m.at(time);
+                Ray::new(w.point(local.o), w.vector(local.d).normalize(), ray.t_max).at_time(time)
+            }
+        }
+    }
+
+    /// [`Self::retime`] for a ray with its neighbours.
+    pub fn retime_all(&self, r: CameraRay, time: f32) -> CameraRay {
+        CameraRay {
+            ray: self.retime(r.ray, time),
+            rx: self.retime(r.rx, time),
+            ry: self.retime(r.ry, time),
+        }
     }
 
     /// True when rays depend on a lens sample.

@@ -1,5 +1,6 @@
 //! Vectors, rays, bounds, transforms, shading frames and robust ray spawning.
 
+pub mod animated;
 pub mod dvec;
 pub mod simd;
 mod transform;
@@ -59,13 +60,27 @@ pub struct Ray {
     pub d: Vec3,
     /// parametric end
     pub t_max: f32,
+    /// time within the shutter interval (moving geometry is placed at this time)
+    pub time: f32,
 }
 
 impl Ray {
-    /// A ray.
+    /// A ray at time 0.
     #[inline(always)]
     pub fn new(o: Vec3, d: Vec3, t_max: f32) -> Ray {
-        Ray { o, d, t_max }
+        Ray {
+            o,
+            d,
+            t_max,
+            time: 0.0,
+        }
+    }
+
+    /// The same ray at another time.
+    #[inline(always)]
+    pub fn at_time(mut self, time: f32) -> Ray {
+        self.time = time;
+        self
     }
     /// The point at parameter t.
     #[inline(always)]

@@ -312,7 +312,7 @@ impl Transform {
     /// Transform a ray (origin and direction; t_max unchanged).
     #[inline]
     pub fn ray(&self, r: &Ray) -> Ray {
-        Ray::new(self.point(r.o), self.vector(r.d), r.t_max)
+        Ray::new(self.point(r.o), self.vector(r.d), r.t_max).at_time(r.time)
     }
 
     /// Bounds of the transformed box (all eight corners).

@@ -270,6 +270,9 @@ pub fn render(
                         s.start_pixel_sample([px as i32, py as i32], i);
                         let u = s.get_pixel_2d();
                         let (offset, w) = filter.sample(u);
+                        // The time sample (pbrt-v3's order: film, time, lens) only when
+                        // something moves, so that static images keep their samples.
+                        let time = scene.has_motion.then(|| scene.camera.time(s.get_1d()));
                         let lens = if scene.camera.lens_radius > 0.0 {
                             s.get_2d()
                         } else {
@@ -277,7 +280,10 @@ pub fn render(
                         };
                         let p_film = vec2(px as f32 + 0.5 + offset[0], py as f32 + 0.5 + offset[1]);
                         let mut l = if scene.needs_differentials {
-                            let cr = scene.camera.generate_ray(p_film, lens);
+                            let mut cr = scene.camera.generate_ray(p_film, lens);
+                            if let Some(t) = time {
+                                cr = scene.camera.retime_all(cr, t);
+                            }
                             li(
                                 scene,
                                 settings,
@@ -287,7 +293,10 @@ pub fn render(
                                 Some((&cr, diff_scale)),
                             )
                         } else {
-                            let ray = scene.camera.generate_ray_main(p_film, lens);
+                            let mut ray = scene.camera.generate_ray_main(p_film, lens);
+                            if let Some(t) = time {
+                                ray = scene.camera.retime(ray, t);
+                            }
                             li(scene, settings, &lights, ray, &mut s, None)
                         };
                         if !l.is_finite() {

@@ -8,6 +8,7 @@ use super::{SamplerSettings, Scene};
 use crate::accel::{Geometry, Instance, PrimInfo, PrimSet, ShapeRef};
 use crate::camera::{Camera, Projection};
 use crate::film::FilmSettings;
+use crate::geometry::animated::AnimatedTransform;
 use crate::geometry::{matrix_from_pbrt, vec2, vec3, Bounds3, Transform, Vec3};
 use crate::integrators::{IntegratorSettings, SppmSettings};
 use crate::lights::{AreaShape, EnvMap, Light};
@@ -97,6 +98,10 @@ pub struct Builder {
     fourier_cache: HashMap<String, &'static crate::bsdf::ext::fourier::FourierTable>,
     /// render at this resolution instead of the film's (previews, tests)
     pub resolution_override: Option<[usize; 2]>,
+    /// `TransformTimes` (0, 1)
+    transform_times: (f32, f32),
+    /// the camera's motion, when its transform is animated
+    camera_motion: Option<AnimatedTransform>,
 }
 
 const UNKNOWN_TEXTURE: u32 = u32::MAX - 1;
@@ -145,6 +150,8 @@ impl Builder {
             camera_dir: main_dir.to_path_buf(),
             fourier_cache: HashMap::new(),
             resolution_override: None,
+            transform_times: (0.0, 1.0),
+            camera_motion: None,
         }
     }
 
@@ -949,6 +956,77 @@ impl Builder {
 
     // ---- shapes ---------------------------------------------------------------------
 
+    /// The current transform's motion over `TransformTimes`, when its start and end differ.
+    fn ctm_motion(&self) -> Option<AnimatedTransform> {
+        let [a, b] = self.gs.ctm;
+        (a != b)
+            .then(|| AnimatedTransform::new(a, self.transform_times.0, b, self.transform_times.1))
+    }
+
+    /// A shape whose transform moves during the shutter (pbrt-v3's animated shapes): built in
+    /// its own object space as a one-shape object and placed by a moving instance. As in
+    /// pbrt-v3 it cannot be an area light; inside an object definition (where instances
+    /// cannot nest) the start transform is used.
+    fn moving_shape(
+        &mut self,
+        ty: &str,
+        ps: &ParamSet,
+        loc: &Loc,
+        dir: &Path,
+    ) -> Result<(), SceneError> {
+        if self.current_object.is_some() {
+            self.warn_once(
+                "motion-object",
+                loc,
+                "moving shapes inside an object definition are not supported; the start transform is used",
+            );
+            return self.shape(ty, ps, loc, dir);
+        }
+        let motion = self.ctm_motion().expect("the transform moves");
+        let saved = (self.gs.ctm, self.gs.area_light.take());
+        if saved.1.is_some() {
+            self.warn_once(
+                "motion-arealight",
+                loc,
+                "a moving shape cannot be an area light (as in pbrt-v3); it does not emit",
+            );
+        }
+        self.gs.ctm = [Transform::IDENTITY; 2];
+        self.current_object = Some((String::new(), Vec::new()));
+        let built = self.shape(ty, ps, loc, dir);
+        let (_, prims) = self.current_object.take().expect("object open");
+        self.gs.ctm = saved.0;
+        self.gs.area_light = saved.1;
+        built?;
+        let with_bounds: Vec<(PrimInfo, Bounds3)> = prims
+            .into_iter()
+            .map(|p| {
+                let b =
+                    crate::accel::prim_bounds(&self.geometry, p.shape, &self.geometry.object_sets);
+                (p, b)
+            })
+            .collect();
+        if with_bounds.is_empty() {
+            return Ok(());
+        }
+        let set = PrimSet::build(with_bounds, &self.geometry);
+        if set.is_empty() {
+            return Ok(());
+        }
+        self.geometry.object_sets.push(set);
+        let set = (self.geometry.object_sets.len() - 1) as u32;
+        let t = self.gs.ctm[0];
+        self.geometry.instances.push(Instance {
+            set,
+            world_to_instance: t.inverse(),
+            instance_to_world: t,
+            motion: Some(Box::new(motion)),
+        });
+        let k = (self.geometry.instances.len() - 1) as u32;
+        self.add_prim(ShapeRef::Instance(k), NONE, NONE);
+        Ok(())
+    }
+
     fn add_prim(&mut self, shape: ShapeRef, material: u32, area_light: u32) {
         let info = PrimInfo {
             shape,
@@ -1664,8 +1742,20 @@ impl Builder {
             }
             let lens = ps.float_or("lensradius", 0.0)?;
             let focal = ps.float_or("focaldistance", 1e6)?;
-            ps.mark_used("shutteropen");
-            ps.mark_used("shutterclose");
+            let shutter = [
+                ps.float_or("shutteropen", 0.0)?,
+                ps.float_or("shutterclose", 1.0)?,
+            ];
+            if !(shutter[0].is_finite() && shutter[1].is_finite() && shutter[0] <= shutter[1]) {
+                let l = ps.loc_of("shutterclose").or(ps.loc_of("shutteropen"));
+                return Err(SceneError {
+                    loc: l.or(desc.as_ref().map(|d| &d.loc)).cloned(),
+                    message: format!(
+                        "the camera's shutter must open before it closes, found {} and {}",
+                        shutter[0], shutter[1]
+                    ),
+                });
+            }
             let mut cam = Camera::new(
                 projection,
                 camera_to_world,
@@ -1679,6 +1769,8 @@ impl Builder {
                 loc: desc.as_ref().map(|d| d.loc.clone()),
                 message: "the camera's parameters give a degenerate projection".into(),
             })?;
+            cam.shutter = shutter;
+            cam.motion = self.camera_motion.take().map(Box::new);
             if projection == Projection::Realistic {
                 let d = desc.as_ref().expect("realistic needs a Camera directive");
                 let ps = &d.params;
@@ -1891,6 +1983,8 @@ impl Builder {
         }
 
         let needs_differentials = self.textures.needs_differentials();
+        let has_motion =
+            camera.motion.is_some() || self.geometry.instances.iter().any(|i| i.motion.is_some());
         Ok(Scene {
             geometry: self.geometry,
             materials: self.materials,
@@ -1903,6 +1997,7 @@ impl Builder {
             sampler,
             filter,
             needs_differentials,
+            has_motion,
             warnings: self.warnings,
         })
     }
@@ -2064,7 +2159,16 @@ impl ParserTarget for Builder {
                     ActiveKind::All => [true, true],
                 }
             }
-            Directive::TransformTimes(_, _) => {}
+            Directive::TransformTimes(t0, t1) => {
+                self.need_options(loc, "TransformTimes")?;
+                if !(t0.is_finite() && t1.is_finite() && t0 <= t1) {
+                    return Err(err(
+                        loc,
+                        format!("TransformTimes needs a start time no later than the end time, found {t0} and {t1}"),
+                    ));
+                }
+                self.transform_times = (t0 as f32, t1 as f32);
+            }
             Directive::AttributeBegin => {
                 self.stack
                     .push((self.gs.clone(), Block::Attribute, loc.clone()));
@@ -2085,16 +2189,18 @@ impl ParserTarget for Builder {
             }
             Directive::Camera(ty, params) => {
                 self.need_options(loc, "Camera")?;
-                if self.gs.ctm[0] != self.gs.ctm[1] {
-                    self.warn_once(
-                        "motion",
-                        loc,
-                        "animated transforms are not supported; the start transform is used",
-                    );
-                }
                 let camera_to_world = self.ctm().inverse();
+                let end_to_world = self.gs.ctm[1].inverse();
+                self.camera_motion = (camera_to_world != end_to_world).then(|| {
+                    AnimatedTransform::new(
+                        camera_to_world,
+                        self.transform_times.0,
+                        end_to_world,
+                        self.transform_times.1,
+                    )
+                });
                 self.named_coords
-                    .insert("camera".into(), [camera_to_world; 2]);
+                    .insert("camera".into(), [camera_to_world, end_to_world]);
                 self.camera = Some((
                     OptionDesc {
                         ty,
@@ -2195,13 +2301,10 @@ impl ParserTarget for Builder {
             Directive::Shape(ty, params) => {
                 self.need_world(loc, "Shape")?;
                 if self.gs.ctm[0] != self.gs.ctm[1] {
-                    self.warn_once(
-                        "motion",
-                        loc,
-                        "animated transforms are not supported; the start transform is used",
-                    );
+                    self.moving_shape(&ty, &params, loc, dir)?;
+                } else {
+                    self.shape(&ty, &params, loc, dir)?;
                 }
-                self.shape(&ty, &params, loc, dir)?;
             }
             Directive::ObjectBegin(name) => {
                 self.need_world(loc, "ObjectBegin")?;
@@ -2255,10 +2358,12 @@ impl ParserTarget for Builder {
                     return Ok(());
                 }
                 let t = self.ctm();
+                let motion = self.ctm_motion().map(Box::new);
                 self.geometry.instances.push(Instance {
                     set,
                     world_to_instance: t.inverse(),
                     instance_to_world: t,
+                    motion,
                 });
                 let k = (self.geometry.instances.len() - 1) as u32;
                 self.add_prim(ShapeRef::Instance(k), NONE, NONE);

@@ -73,6 +73,9 @@ pub struct Scene {
     pub warnings: Vec<Warning>,
     /// some texture filters with screen-space derivatives (camera rays then carry them)
     pub needs_differentials: bool,
+    /// the camera or some geometry moves during the shutter (camera rays and photons then
+    /// carry a time sample; without motion they take none, so static images do not change)
+    pub has_motion: bool,
 }
 
 impl Scene {

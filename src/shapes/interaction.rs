@@ -42,6 +42,8 @@ pub struct SurfaceInteraction {
     pub material: u32,
     /// area light index, or [`NONE`]
     pub area_light: u32,
+    /// time of the ray that found the hit (rays leaving the surface keep it)
+    pub time: f32,
 }
 
 impl SurfaceInteraction {
@@ -49,14 +51,14 @@ impl SurfaceInteraction {
     #[inline]
     pub fn spawn_ray(&self, d: Vec3) -> Ray {
         let o = offset_ray_origin(self.p, self.p_error, self.n, d);
-        Ray::new(o, d, f32::INFINITY)
+        Ray::new(o, d, f32::INFINITY).at_time(self.time)
     }
 
     /// A ray leaving the surface towards `p2` (a point not on a surface), stopping just short.
     #[inline]
     pub fn spawn_ray_to(&self, p2: Vec3) -> Ray {
         let o = offset_ray_origin(self.p, self.p_error, self.n, p2 - self.p);
-        Ray::new(o, p2 - o, 1.0 - SHADOW_EPSILON)
+        Ray::new(o, p2 - o, 1.0 - SHADOW_EPSILON).at_time(self.time)
     }
 
     /// A ray leaving the surface towards a point `p2` on another surface (with its normal and
@@ -65,6 +67,6 @@ impl SurfaceInteraction {
     pub fn spawn_ray_to_surface(&self, p2: Vec3, p2_err: Vec3, n2: Vec3) -> Ray {
         let o = offset_ray_origin(self.p, self.p_error, self.n, p2 - self.p);
         let t = offset_ray_origin(p2, p2_err, n2, o - p2);
-        Ray::new(o, t - o, 1.0 - SHADOW_EPSILON)
+        Ray::new(o, t - o, 1.0 - SHADOW_EPSILON).at_time(self.time)
     }
 }

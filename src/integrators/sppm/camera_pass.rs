@@ -93,7 +93,11 @@ pub fn trace_tile(
             let (px, py) = (tile.x0 + tx, tile.y0 + ty);
             sampler.start_pixel_sample([px as i32, py as i32], iteration);
             let film = sampler.get_pixel_2d();
-            // No motion blur: no time sample; a pinhole needs no lens sample.
+            // A time sample only when something moves (each pixel's own, from its sample of
+            // this iteration, as pbrt-v3); a pinhole needs no lens sample.
+            let time = scene
+                .has_motion
+                .then(|| scene.camera.time(sampler.get_1d()));
             let lens = if scene.camera.needs_lens_sample() {
                 sampler.get_2d()
             } else {
@@ -106,10 +110,14 @@ pub fn trace_tile(
             } else {
                 None
             };
+            let cam_ray = match (cam_ray, time) {
+                (Some(c), Some(t)) => Some(scene.camera.retime_all(c, t)),
+                (c, _) => c,
+            };
             let (mut ray, weight) = match &cam_ray {
                 Some(c) => (c.ray, 1.0),
                 None => match scene.camera.generate_ray_weighted(p_film, lens) {
-                    Some(rw) => rw,
+                    Some((r, w)) => (time.map_or(r, |t| scene.camera.retime(r, t)), w),
                     None => {
                         vps[k] = VisiblePoint::default();
                         continue;

@@ -113,11 +113,14 @@ pub fn trace_photon(
     let light = &scene.lights[light_idx];
     let u1 = [ri(1), ri(2)];
     let u2 = [ri(3), ri(4)];
-    // Dimension 5 is the (unused) time sample.
+    // Dimension 5 is the photon's time (pbrt-v3's), drawn only when something moves.
     let mut dim = 6usize;
-    let Some(le) = light.sample_le(&scene.geometry, u1, u2) else {
+    let Some(mut le) = light.sample_le(&scene.geometry, u1, u2) else {
         return;
     };
+    if scene.has_motion {
+        le.ray.time = scene.camera.time(ri(5));
+    }
     if le.pdf_pos == 0.0 || le.pdf_dir == 0.0 || le.le.is_black() {
         return;
     }
