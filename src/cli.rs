@@ -368,6 +368,11 @@ pub fn run(argv: impl IntoIterator<Item = OsString>) -> i32 {
         Some(_) => false,
         None => matches!(scene.integrator, IntegratorSettings::Path(_)),
     };
+    if !use_path && !args.quiet && scene.materials.iter().any(|m| m.has_bssrdf()) {
+        eprintln!(
+            "warning: SPPM renders the surface of subsurface materials only (a dielectric boundary, as pbrt-v3's SPPM does); light scattering inside them needs --integrator path"
+        );
+    }
     let result = if use_path {
         run_path(&scene, &args, &opts, &stop)
     } else {

@@ -10,6 +10,7 @@
 
 pub mod accel;
 pub mod bsdf;
+pub mod bssrdf;
 pub mod camera;
 pub mod cli;
 pub mod diff;

@@ -107,9 +107,6 @@ fn compare(a: &Image, b: &Image) -> Vec<String> {
     problems
 }
 
-/// Scenes whose feature is still being built (subsurface scattering).
-const PENDING: &[&str] = &["figures__f11-15"];
-
 #[test]
 fn check_scenes_match_pbrt_v3() {
     let Some(shared) = shared() else {
@@ -127,7 +124,7 @@ fn check_scenes_match_pbrt_v3() {
     for scene in &scenes {
         let name = check_name(scene.strip_prefix(&corpus).unwrap());
         let reference = shared.join("corpus-checks").join(format!("{name}.exr"));
-        if !reference.exists() || PENDING.contains(&name.as_str()) {
+        if !reference.exists() {
             continue;
         }
         let out = tmp.join(format!("{name}.exr"));
@@ -143,10 +140,7 @@ fn check_scenes_match_pbrt_v3() {
             failures.push(format!("{name}:\n  {}", problems.join("\n  ")));
         }
     }
-    assert!(
-        compared + PENDING.len() >= 8,
-        "only {compared} scenes had a pbrt-v3 image"
-    );
+    assert!(compared >= 8, "only {compared} scenes had a pbrt-v3 image");
     let _ = std::fs::remove_dir_all(&tmp);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

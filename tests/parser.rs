@@ -293,7 +293,7 @@ fn matte_kd(scene_dir: Option<&Path>, params: &str) -> Result<Rgb, SceneError> {
         None => try_load(&text)?,
     };
     match material_at(&s, 0.0, 0.0) {
-        MaterialKind::Matte { kd, .. } => Ok(const_rgb(&s, *kd)),
+        MaterialKind::Matte(caustica::materials::Matte { kd, .. }) => Ok(const_rgb(&s, *kd)),
         other => panic!("expected matte, got {other:?}"),
     }
 }
@@ -654,7 +654,10 @@ Shape "sphere""##,
     assert_hit_t(&s, [0.0, 0.0, -10.0], [0.0, 0.0, 1.0], 14.0);
     // ... but TransformBegin/End does not save the material (pbrt-v3).
     assert!(
-        matches!(material_at(&s, 0.0, 0.0), MaterialKind::Mirror { .. }),
+        matches!(
+            material_at(&s, 0.0, 0.0),
+            MaterialKind::Mirror(caustica::materials::Mirror { .. })
+        ),
         "material: {:?}",
         material_at(&s, 0.0, 0.0)
     );
@@ -741,11 +744,11 @@ Shape "sphere""##,
     ));
     assert!(matches!(
         material_at(&s, 0.0, 0.0),
-        MaterialKind::Glass { .. }
+        MaterialKind::Glass(caustica::materials::Glass { .. })
     ));
     assert!(matches!(
         material_at(&s, 3.0, 0.0),
-        MaterialKind::Mirror { .. }
+        MaterialKind::Mirror(caustica::materials::Mirror { .. })
     ));
 }
 
@@ -814,9 +817,10 @@ AttributeEnd"##,
     ));
     assert!(matches!(
         material_at(&s, 0.0, 0.0),
-        MaterialKind::Mirror { .. }
+        MaterialKind::Mirror(caustica::materials::Mirror { .. })
     ));
-    let MaterialKind::Matte { kd, .. } = material_at(&s, 3.0, 0.0) else {
+    let MaterialKind::Matte(caustica::materials::Matte { kd, .. }) = material_at(&s, 3.0, 0.0)
+    else {
         panic!("expected matte")
     };
     assert_rgb(const_rgb(&s, *kd), [1.0, 0.0, 0.0], 0.0, "Kd from texture");
@@ -1082,7 +1086,7 @@ AttributeEnd
     assert_hit_t(&s, [10.0, 0.0, -10.0], [0.0, 0.0, 1.0], 14.0);
     assert!(matches!(
         material_at(&s, 10.0, 0.0),
-        MaterialKind::Mirror { .. }
+        MaterialKind::Mirror(caustica::materials::Mirror { .. })
     ));
 }
 
@@ -1132,19 +1136,19 @@ AttributeBegin Translate 24 0 0
     ));
     assert_no_warnings(&s);
     match material_at(&s, 0.0, 0.0) {
-        MaterialKind::Matte { kd, sigma } => {
+        MaterialKind::Matte(caustica::materials::Matte { kd, sigma }) => {
             assert_rgb(const_rgb(&s, *kd), [0.1, 0.2, 0.3], 1e-6, "matte Kd");
             assert_eq!(const_float(&s, *sigma), 10.0);
         }
         other => panic!("expected matte, got {other:?}"),
     }
     match material_at(&s, 3.0, 0.0) {
-        MaterialKind::Plastic {
+        MaterialKind::Plastic(caustica::materials::Plastic {
             kd,
             ks,
             roughness,
             remap,
-        } => {
+        }) => {
             assert_rgb(const_rgb(&s, *kd), [0.4, 0.5, 0.6], 1e-6, "plastic Kd");
             assert_rgb(const_rgb(&s, *ks), [0.7, 0.8, 0.9], 1e-6, "plastic Ks");
             assert!(close(const_float(&s, *roughness), 0.3, 1e-6));
@@ -1153,19 +1157,19 @@ AttributeBegin Translate 24 0 0
         other => panic!("expected plastic, got {other:?}"),
     }
     match material_at(&s, 6.0, 0.0) {
-        MaterialKind::Mirror { kr } => {
+        MaterialKind::Mirror(caustica::materials::Mirror { kr }) => {
             assert_rgb(const_rgb(&s, *kr), [0.5, 0.6, 0.7], 1e-6, "mirror Kr")
         }
         other => panic!("expected mirror, got {other:?}"),
     }
     match material_at(&s, 9.0, 0.0) {
-        MaterialKind::Glass {
+        MaterialKind::Glass(caustica::materials::Glass {
             eta,
             urough,
             vrough,
             kr,
             ..
-        } => {
+        }) => {
             assert!(close(const_float(&s, *eta), 1.33, 1e-6));
             assert!(close(const_float(&s, *urough), 0.2, 1e-6));
             assert_eq!(const_float(&s, *vrough), 0.0);
@@ -1174,12 +1178,12 @@ AttributeBegin Translate 24 0 0
         other => panic!("expected glass, got {other:?}"),
     }
     match material_at(&s, 12.0, 0.0) {
-        MaterialKind::Metal {
+        MaterialKind::Metal(caustica::materials::Metal {
             urough,
             vrough,
             remap,
             ..
-        } => {
+        }) => {
             assert!(close(const_float(&s, *urough), 0.05, 1e-6));
             assert!(close(const_float(&s, *vrough), 0.05, 1e-6));
             assert!(*remap);
@@ -1187,9 +1191,9 @@ AttributeBegin Translate 24 0 0
         other => panic!("expected metal, got {other:?}"),
     }
     match material_at(&s, 15.0, 0.0) {
-        MaterialKind::Uber {
+        MaterialKind::Uber(caustica::materials::Uber {
             kd, kr, kt, eta, ..
-        } => {
+        }) => {
             assert_rgb(const_rgb(&s, *kd), [0.2, 0.2, 0.2], 1e-6, "uber Kd");
             assert_rgb(const_rgb(&s, *kr), [0.1, 0.1, 0.1], 1e-6, "uber Kr");
             assert_rgb(const_rgb(&s, *kt), [0.0, 0.0, 0.0], 0.0, "uber Kt");
@@ -1207,7 +1211,7 @@ AttributeBegin Translate 24 0 0
     ));
     // No Material: the default is matte with Kd 0.5.
     match material_at(&s, 24.0, 0.0) {
-        MaterialKind::Matte { kd, .. } => {
+        MaterialKind::Matte(caustica::materials::Matte { kd, .. }) => {
             assert_rgb(const_rgb(&s, *kd), [0.5, 0.5, 0.5], 1e-6, "default Kd")
         }
         other => panic!("expected the default matte, got {other:?}"),
@@ -1233,22 +1237,22 @@ Shape "sphere""##,
     ));
     assert_no_warnings(&s);
     match material_at(&s, 0.0, 0.0) {
-        MaterialKind::Matte { kd, .. } => {
+        MaterialKind::Matte(caustica::materials::Matte { kd, .. }) => {
             assert_rgb(const_rgb(&s, *kd), [1.0, 0.0, 0.0], 0.0, "named Kd")
         }
         other => panic!("expected matte, got {other:?}"),
     }
     assert!(matches!(
         material_at(&s, 3.0, 0.0),
-        MaterialKind::Mirror { .. }
+        MaterialKind::Mirror(caustica::materials::Mirror { .. })
     ));
     assert!(matches!(
         material_at(&s, 6.0, 0.0),
-        MaterialKind::Glass { .. }
+        MaterialKind::Glass(caustica::materials::Glass { .. })
     ));
     assert!(matches!(
         material_at(&s, 9.0, 0.0),
-        MaterialKind::Matte { .. }
+        MaterialKind::Matte(caustica::materials::Matte { .. })
     ));
     let e = load_err(&world("MakeNamedMaterial \"x\" \"rgb Kd\" [1 0 0]"));
     assert_err_at(&e, 2, 1, &["type"]);
@@ -1263,11 +1267,13 @@ Translate 3 0 0
 Shape "sphere""##,
     ));
     assert_no_warnings(&s);
-    let MaterialKind::Matte { kd, .. } = material_at(&s, 0.0, 0.0) else {
+    let MaterialKind::Matte(caustica::materials::Matte { kd, .. }) = material_at(&s, 0.0, 0.0)
+    else {
         panic!()
     };
     assert_rgb(const_rgb(&s, *kd), [0.0, 1.0, 0.0], 0.0, "overridden Kd");
-    let MaterialKind::Matte { kd, .. } = material_at(&s, 3.0, 0.0) else {
+    let MaterialKind::Matte(caustica::materials::Matte { kd, .. }) = material_at(&s, 3.0, 0.0)
+    else {
         panic!()
     };
     assert_rgb(const_rgb(&s, *kd), [1.0, 0.0, 0.0], 0.0, "material Kd");
@@ -1294,7 +1300,7 @@ Shape "sphere""##,
     assert_no_warnings(&s);
     let ctx = TexCtx::default();
     let kd_sigma = |x: f32| match material_at(&s, x, 0.0) {
-        MaterialKind::Matte { kd, sigma } => (*kd, *sigma),
+        MaterialKind::Matte(caustica::materials::Matte { kd, sigma }) => (*kd, *sigma),
         other => panic!("expected matte, got {other:?}"),
     };
     let (kd, sigma) = kd_sigma(0.0);
@@ -1789,7 +1795,7 @@ AttributeBegin Translate 20 0 7 Scale 2 2 2 ObjectInstance "quad" AttributeEnd"#
     assert_v3(si.p, [21.5, 0.5, 7.0], 1e-4, "instance hit point");
     assert!(matches!(
         s.materials[si.material as usize].kind,
-        MaterialKind::Mirror { .. }
+        MaterialKind::Mirror(caustica::materials::Mirror { .. })
     ));
     assert!(s.occluded(&Ray::new(
         vec3(10.0, 0.0, -10.0),
@@ -1803,7 +1809,7 @@ AttributeBegin Translate 20 0 7 Scale 2 2 2 ObjectInstance "quad" AttributeEnd"#
     ));
     assert!(matches!(
         material_at(&s2, 0.0, 0.0),
-        MaterialKind::Matte { .. }
+        MaterialKind::Matte(caustica::materials::Matte { .. })
     ));
     // As in pbrt-v3, the transform at ObjectBegin places the shapes within the object and
     // the instance's transform is applied on top.
@@ -2041,7 +2047,8 @@ fn param_string_and_texture() {
     let s = load(&world(
         "Texture \"t\" \"spectrum\" \"constant\" \"rgb value\" [0 0 1]\nMaterial \"matte\" \"texture Kd\" \"t\"\nShape \"sphere\"",
     ));
-    let MaterialKind::Matte { kd, .. } = material_at(&s, 0.0, 0.0) else {
+    let MaterialKind::Matte(caustica::materials::Matte { kd, .. }) = material_at(&s, 0.0, 0.0)
+    else {
         panic!()
     };
     assert_rgb(const_rgb(&s, *kd), [0.0, 0.0, 1.0], 0.0, "texture Kd");
@@ -2729,7 +2736,8 @@ fn warning_unknown_material_falls_back_to_matte() {
         Some((2, 1))
     );
     for x in [0.0, 3.0] {
-        let MaterialKind::Matte { kd, .. } = material_at(&s, x, 0.0) else {
+        let MaterialKind::Matte(caustica::materials::Matte { kd, .. }) = material_at(&s, x, 0.0)
+        else {
             panic!(
                 "expected the matte fallback, got {:?}",
                 material_at(&s, x, 0.0)
@@ -2744,7 +2752,7 @@ fn warning_unknown_material_falls_back_to_matte() {
     assert_eq!(s.warnings.len(), 1, "{}", all_warnings(&s));
     assert!(matches!(
         material_at(&s, 0.0, 0.0),
-        MaterialKind::Matte { .. }
+        MaterialKind::Matte(caustica::materials::Matte { .. })
     ));
 }
 
@@ -2794,7 +2802,8 @@ fn warning_unknown_texture_class_uses_default() {
     assert_eq!(s.warnings.len(), 1, "{}", all_warnings(&s));
     assert!(s.warnings[0].message.contains("marbled"));
     assert_eq!(s.warnings[0].loc.as_ref().map(|l| l.line), Some(2));
-    let MaterialKind::Matte { kd, .. } = material_at(&s, 0.0, 0.0) else {
+    let MaterialKind::Matte(caustica::materials::Matte { kd, .. }) = material_at(&s, 0.0, 0.0)
+    else {
         panic!()
     };
     assert_rgb(const_rgb(&s, *kd), [0.5, 0.5, 0.5], 1e-6, "default Kd");

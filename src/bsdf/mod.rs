@@ -135,6 +135,16 @@ pub enum Lobe {
         /// the table (loaded once per scene, alive for the program)
         table: &'static ext::fourier::FourierTable,
     },
+    /// where subsurface light leaves a translucent object: (1 − Fr(cos θi)) / (c π) times
+    /// `scale` (η² for radiance), sampled like a Lambertian lobe
+    SubsurfaceExit {
+        /// relative index of refraction of the object
+        eta: f32,
+        /// 1 / (c π), c = 1 − 2 FM1(1/η)
+        inv_c_pi: f32,
+        /// η² for radiance, 1 for importance (and a `mix` weight)
+        scale: Rgb,
+    },
     /// rough dielectric transmission (Walter et al. 2007)
     MicrofacetTransmission {
         /// scale
@@ -262,7 +272,9 @@ impl Lobe {
     #[inline]
     pub fn flags(&self) -> u8 {
         match self {
-            Lobe::Lambertian { .. } | Lobe::OrenNayar { .. } => REFLECTION | DIFFUSE,
+            Lobe::Lambertian { .. } | Lobe::OrenNayar { .. } | Lobe::SubsurfaceExit { .. } => {
+                REFLECTION | DIFFUSE
+            }
             Lobe::LambertianTransmission { .. } => TRANSMISSION | DIFFUSE,
             Lobe::SpecularReflection { .. } => REFLECTION | SPECULAR,
             Lobe::SpecularTransmission { .. } => TRANSMISSION | SPECULAR,
@@ -341,6 +353,7 @@ impl Lobe {
         match &mut self {
             Lobe::Lambertian { r }
             | Lobe::OrenNayar { r, .. }
+            | Lobe::SubsurfaceExit { scale: r, .. }
             | Lobe::SpecularReflection { r, .. }
             | Lobe::MicrofacetReflection { r, .. } => *r *= s,
             Lobe::LambertianTransmission { t }
@@ -368,6 +381,11 @@ impl Lobe {
         match *self {
             Lobe::Disney(_) | Lobe::Hair { .. } | Lobe::Fourier { .. } => Rgb::BLACK,
             Lobe::Lambertian { r } => r * INV_PI,
+            Lobe::SubsurfaceExit {
+                eta,
+                inv_c_pi,
+                scale,
+            } => scale * ((1.0 - fr_dielectric(cos_theta(wi), 1.0, eta)) * inv_c_pi),
             Lobe::LambertianTransmission { t } => t * INV_PI,
             Lobe::OrenNayar { r, a, b } => {
                 let sin_i = sin_theta(wi);
@@ -473,7 +491,7 @@ impl Lobe {
         }
         match *self {
             Lobe::Disney(_) | Lobe::Hair { .. } | Lobe::Fourier { .. } => 0.0,
-            Lobe::Lambertian { .. } | Lobe::OrenNayar { .. } => {
+            Lobe::Lambertian { .. } | Lobe::OrenNayar { .. } | Lobe::SubsurfaceExit { .. } => {
                 if same_hemisphere(wo, wi) {
                     abs_cos_theta(wi) * INV_PI
                 } else {
@@ -545,7 +563,7 @@ impl Lobe {
         }
         match *self {
             Lobe::Disney(_) | Lobe::Hair { .. } | Lobe::Fourier { .. } => None,
-            Lobe::Lambertian { .. } | Lobe::OrenNayar { .. } => {
+            Lobe::Lambertian { .. } | Lobe::OrenNayar { .. } | Lobe::SubsurfaceExit { .. } => {
                 let mut wi = cosine_sample_hemisphere(u);
                 if wo.z < 0.0 {
                     wi.z = -wi.z;

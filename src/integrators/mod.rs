@@ -4,6 +4,7 @@ pub mod direct;
 pub mod fpenv;
 pub mod path;
 pub mod sppm;
+pub mod subsurface;
 
 /// Settings of the `sppm` integrator (pbrt-v3 names and defaults).
 #[derive(Clone, Debug, PartialEq)]

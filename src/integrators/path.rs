@@ -206,6 +206,18 @@ pub fn li(
             };
         }
         ray = si.spawn_ray(bs.wi);
+        if bs.flags & TRANSMISSION != 0 && scene.materials[si.material as usize].has_bssrdf() {
+            // Light refracted into a translucent object leaves it elsewhere.
+            let ctx = crate::materials::tex_ctx(&si, diffs.as_ref());
+            let Some(exit) = leave_object(scene, settings, lights, &si, &ctx, &bsdf, sampler)
+            else {
+                break;
+            };
+            l += beta * exit.direct;
+            beta *= exit.beta;
+            prev = Some(exit.prev);
+            ray = exit.ray;
+        }
         let rr_beta = beta * eta_scale;
         if rr_beta.max_component() < settings.rr_threshold && bounces > 3 {
             let q = (1.0 - rr_beta.max_component()).max(0.05);
@@ -220,6 +232,72 @@ pub fn li(
         bounces += 1;
     }
     l
+}
+
+/// What [`leave_object`] found, relative to the path's throughput β at the entry point: the
+/// factor that takes β to the ray leaving the exit point, the direct light at the exit (to
+/// be multiplied by β), where the path now is, and its next ray.
+struct Leaving {
+    beta: Rgb,
+    direct: Rgb,
+    prev: PrevVertex,
+    ray: crate::geometry::Ray,
+}
+
+/// pbrt-v3's subsurface step: from the entry point `si` (whose BSDF sample refracted into the
+/// object), sample the exit point, light it directly, and sample the direction the light
+/// leaves in. None ends the path (no exit found).
+fn leave_object(
+    scene: &Scene,
+    settings: &PathSettings,
+    lights: &LightSampler,
+    si: &crate::shapes::SurfaceInteraction,
+    ctx: &crate::textures::TexCtx,
+    bsdf: &crate::bsdf::Bsdf,
+    sampler: &mut Sampler,
+) -> Option<Leaving> {
+    let m = &scene.materials[si.material as usize];
+    let b = m.bssrdf(si, ctx, &scene.textures)?;
+    let (u1, u2) = (sampler.get_1d(), sampler.get_2d());
+    let exit = super::subsurface::sample_exit(
+        scene,
+        &b,
+        si,
+        &bsdf.geo.frame,
+        si.material,
+        u1,
+        u2,
+        TransportMode::Radiance,
+    )?;
+    let (u_choice, u_light) = (sampler.get_1d(), sampler.get_2d());
+    let direct = if settings.direct != DirectStrategy::Bsdf && !scene.lights.is_empty() {
+        exit.weight
+            * light_sample_mis(
+                scene,
+                lights,
+                &exit.si,
+                &exit.bsdf.view(),
+                u_choice,
+                u_light,
+                settings.direct,
+            )
+    } else {
+        Rgb::BLACK
+    };
+    let bs = exit.bsdf.sample_f(exit.si.wo, sampler.get_2d())?;
+    if bs.f.is_black() || !(bs.pdf > 0.0) {
+        return None;
+    }
+    Some(Leaving {
+        beta: exit.weight * bs.f * (bs.wi.abs_dot(exit.bsdf.geo.frame.z) / bs.pdf),
+        direct,
+        prev: PrevVertex {
+            p: exit.si.p,
+            n: exit.bsdf.geo.frame.z,
+            pdf: bs.pdf,
+        },
+        ray: exit.si.spawn_ray(bs.wi),
+    })
 }
 
 /// Render with the path tracer: `spp` samples per pixel with `sampler` (cloned per tile),

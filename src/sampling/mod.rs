@@ -4,6 +4,7 @@ mod distribution;
 pub mod lowdiscrepancy;
 mod rng;
 pub mod samplers;
+pub mod spline;
 mod warps;
 
 pub use distribution::{Distribution1D, Distribution2D};

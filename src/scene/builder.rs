@@ -102,6 +102,8 @@ pub struct Builder {
     transform_times: (f32, f32),
     /// the camera's motion, when its transform is animated
     camera_motion: Option<AnimatedTransform>,
+    /// subsurface profile tables by (g, η) bits
+    bssrdf_tables: HashMap<(u32, u32), Arc<crate::bssrdf::BssrdfTable>>,
 }
 
 const UNKNOWN_TEXTURE: u32 = u32::MAX - 1;
@@ -152,6 +154,7 @@ impl Builder {
             resolution_override: None,
             transform_times: (0.0, 1.0),
             camera_motion: None,
+            bssrdf_tables: HashMap::new(),
         }
     }
 
@@ -690,32 +693,32 @@ impl Builder {
             }
         };
         let kind = match ty {
-            "matte" => MaterialKind::Matte {
+            "matte" => MaterialKind::Matte(crate::materials::Matte {
                 kd: self.spectrum_tex(geom, mp, dir, "Kd", Rgb::splat(0.5))?,
                 sigma: self.float_tex(geom, mp, "sigma", 0.0)?,
-            },
-            "plastic" => MaterialKind::Plastic {
+            }),
+            "plastic" => MaterialKind::Plastic(crate::materials::Plastic {
                 kd: self.spectrum_tex(geom, mp, dir, "Kd", Rgb::splat(0.25))?,
                 ks: self.spectrum_tex(geom, mp, dir, "Ks", Rgb::splat(0.25))?,
                 roughness: self.float_tex(geom, mp, "roughness", 0.1)?,
                 remap: remap(mp)?,
-            },
-            "mirror" => MaterialKind::Mirror {
+            }),
+            "mirror" => MaterialKind::Mirror(crate::materials::Mirror {
                 kr: self.spectrum_tex(geom, mp, dir, "Kr", Rgb::splat(0.9))?,
-            },
+            }),
             "glass" => {
                 let eta = match self.float_tex_opt(geom, mp, "eta")? {
                     Some(e) => e,
                     None => self.float_tex(geom, mp, "index", 1.5)?,
                 };
-                MaterialKind::Glass {
+                MaterialKind::Glass(crate::materials::Glass {
                     kr: self.spectrum_tex(geom, mp, dir, "Kr", Rgb::WHITE)?,
                     kt: self.spectrum_tex(geom, mp, dir, "Kt", Rgb::WHITE)?,
                     eta,
                     urough: self.float_tex(geom, mp, "uroughness", 0.0)?,
                     vrough: self.float_tex(geom, mp, "vroughness", 0.0)?,
                     remap: remap(mp)?,
-                }
+                })
             }
             "metal" => {
                 let (ceta, ck) = spectral::copper_eta_k();
@@ -724,13 +727,13 @@ impl Builder {
                 let rough = self.float_tex(geom, mp, "roughness", 0.01)?;
                 let urough = self.float_tex_opt(geom, mp, "uroughness")?.unwrap_or(rough);
                 let vrough = self.float_tex_opt(geom, mp, "vroughness")?.unwrap_or(rough);
-                MaterialKind::Metal {
+                MaterialKind::Metal(crate::materials::Metal {
                     eta,
                     k,
                     urough,
                     vrough,
                     remap: remap(mp)?,
-                }
+                })
             }
             "uber" => {
                 let rough = self.float_tex(geom, mp, "roughness", 0.1)?;
@@ -740,7 +743,7 @@ impl Builder {
                     Some(e) => e,
                     None => self.float_tex(geom, mp, "index", 1.5)?,
                 };
-                MaterialKind::Uber {
+                MaterialKind::Uber(crate::materials::Uber {
                     kd: self.spectrum_tex(geom, mp, dir, "Kd", Rgb::splat(0.25))?,
                     ks: self.spectrum_tex(geom, mp, dir, "Ks", Rgb::splat(0.25))?,
                     kr: self.spectrum_tex(geom, mp, dir, "Kr", Rgb::BLACK)?,
@@ -750,23 +753,23 @@ impl Builder {
                     eta,
                     opacity: self.spectrum_tex(geom, mp, dir, "opacity", Rgb::WHITE)?,
                     remap: remap(mp)?,
-                }
+                })
             }
-            "substrate" => MaterialKind::Substrate {
+            "substrate" => MaterialKind::Substrate(crate::materials::Substrate {
                 kd: self.spectrum_tex(geom, mp, dir, "Kd", Rgb::splat(0.5))?,
                 ks: self.spectrum_tex(geom, mp, dir, "Ks", Rgb::splat(0.5))?,
                 urough: self.float_tex(geom, mp, "uroughness", 0.1)?,
                 vrough: self.float_tex(geom, mp, "vroughness", 0.1)?,
                 remap: remap(mp)?,
-            },
-            "translucent" => MaterialKind::Translucent {
+            }),
+            "translucent" => MaterialKind::Translucent(crate::materials::Translucent {
                 kd: self.spectrum_tex(geom, mp, dir, "Kd", Rgb::splat(0.25))?,
                 ks: self.spectrum_tex(geom, mp, dir, "Ks", Rgb::splat(0.25))?,
                 reflect: self.spectrum_tex(geom, mp, dir, "reflect", Rgb::splat(0.5))?,
                 transmit: self.spectrum_tex(geom, mp, dir, "transmit", Rgb::splat(0.5))?,
                 roughness: self.float_tex(geom, mp, "roughness", 0.1)?,
                 remap: remap(mp)?,
-            },
+            }),
             "mix" => {
                 let pick = |which: &str| -> Result<u32, SceneError> {
                     let name = mp.string(which)?.ok_or_else(|| {
@@ -782,11 +785,11 @@ impl Builder {
                 };
                 let m1 = pick("namedmaterial1")?;
                 let m2 = pick("namedmaterial2")?;
-                MaterialKind::Mix {
+                MaterialKind::Mix(crate::materials::Mix {
                     m1,
                     m2,
                     amount: self.spectrum_tex(geom, mp, dir, "amount", Rgb::splat(0.5))?,
-                }
+                })
             }
             "disney" => {
                 let names = [
@@ -808,11 +811,11 @@ impl Builder {
                     *o = self.float_tex(geom, mp, n, d)?;
                 }
                 mp.mark_used("scatterdistance");
-                MaterialKind::Disney {
+                MaterialKind::Disney(crate::materials::Disney {
                     color: self.spectrum_tex(geom, mp, dir, "color", Rgb::splat(0.5))?,
                     v,
                     thin: mp.bool_or("thin", false)?,
-                }
+                })
             }
             "hair" => {
                 let sigma_a = if mp.has("sigma_a") {
@@ -841,13 +844,13 @@ impl Builder {
                     let ph = self.float_tex(geom, mp, "pheomelanin", 0.0)?;
                     crate::materials::HairAbsorption::Melanin(eu, ph)
                 };
-                MaterialKind::Hair {
+                MaterialKind::Hair(crate::materials::Hair {
                     sigma_a,
                     eta: self.float_tex(geom, mp, "eta", 1.55)?,
                     beta_m: self.float_tex(geom, mp, "beta_m", 0.3)?,
                     beta_n: self.float_tex(geom, mp, "beta_n", 0.3)?,
                     alpha: self.float_tex(geom, mp, "alpha", 2.0)?,
-                }
+                })
             }
             "fourier" => {
                 let file = mp
@@ -878,26 +881,9 @@ impl Builder {
                         t
                     }
                 };
-                MaterialKind::Fourier { table }
+                MaterialKind::Fourier(crate::materials::Fourier { table })
             }
-            "subsurface" | "kdsubsurface" => {
-                self.warn_once(
-                    "subsurface",
-                    loc,
-                    format!("material \"{ty}\": only its surface (a dielectric boundary) is rendered; subsurface light transport is not simulated (SPPM does not simulate it in pbrt-v3 either)"),
-                );
-                for p in ["Kd", "mfp", "sigma_a", "sigma_s", "scale", "name", "g"] {
-                    mp.mark_used(p);
-                }
-                MaterialKind::Glass {
-                    kr: self.spectrum_tex(geom, mp, dir, "Kr", Rgb::WHITE)?,
-                    kt: self.spectrum_tex(geom, mp, dir, "Kt", Rgb::WHITE)?,
-                    eta: self.float_tex(geom, mp, "eta", 1.33)?,
-                    urough: self.float_tex(geom, mp, "uroughness", 0.0)?,
-                    vrough: self.float_tex(geom, mp, "vroughness", 0.0)?,
-                    remap: remap(mp)?,
-                }
-            }
+            "subsurface" | "kdsubsurface" => self.subsurface_material(ty, geom, mp, loc, dir)?,
             "" | "none" | "interface" => MaterialKind::Interface,
             other => {
                 self.warn_once(
@@ -906,7 +892,7 @@ impl Builder {
                     format!("material \"{other}\" is not supported yet; using \"matte\" instead"),
                 );
                 mp.mark_all_used();
-                MaterialKind::Matte {
+                MaterialKind::Matte(crate::materials::Matte {
                     kd: self.spectrum_tex(
                         None,
                         &ParamSet::default(),
@@ -915,13 +901,120 @@ impl Builder {
                         Rgb::splat(0.5),
                     )?,
                     sigma: self.textures.float_const(0.0),
-                }
+                })
             }
         };
         let bump = self.float_tex_opt(geom, mp, "bumpmap")?.unwrap_or(NONE);
         mp.mark_used("type");
         self.materials.push(Material { kind, bump });
         Ok((self.materials.len() - 1) as u32)
+    }
+
+    /// A constant float parameter, the shape's overriding the material's (as pbrt-v3).
+    fn float_param(
+        geom: Option<&ParamSet>,
+        mp: &ParamSet,
+        name: &str,
+        default: f32,
+    ) -> Result<f32, SceneError> {
+        match geom {
+            Some(g) if g.has(name) => g.float_or(name, default),
+            _ => mp.float_or(name, default),
+        }
+    }
+
+    /// The profile table for (g, η), computed once per scene.
+    fn bssrdf_table(&mut self, g: f32, eta: f32) -> Arc<crate::bssrdf::BssrdfTable> {
+        let key = (g.to_bits(), eta.to_bits());
+        self.bssrdf_tables
+            .entry(key)
+            .or_insert_with(|| Arc::new(crate::bssrdf::BssrdfTable::new(g, eta)))
+            .clone()
+    }
+
+    /// `subsurface` and `kdsubsurface` (pbrt-v3's parameters and defaults).
+    fn subsurface_material(
+        &mut self,
+        ty: &str,
+        geom: Option<&ParamSet>,
+        mp: &ParamSet,
+        loc: &Loc,
+        dir: &Path,
+    ) -> Result<MaterialKind, SceneError> {
+        let located = |name: &str| mp.loc_of(name).cloned().unwrap_or_else(|| loc.clone());
+        let eta = Self::float_param(geom, mp, "eta", 1.33)?;
+        if !(eta > 0.0 && eta.is_finite()) {
+            return Err(err(
+                &located("eta"),
+                format!("{ty}: \"eta\" must be positive, found {eta}"),
+            ));
+        }
+        let scale = Self::float_param(geom, mp, "scale", 1.0)?;
+        let mut g = Self::float_param(geom, mp, "g", 0.0)?;
+        if !(g > -1.0 && g < 1.0) {
+            return Err(err(
+                &located("g"),
+                format!("{ty}: \"g\" must lie in (-1, 1), found {g}"),
+            ));
+        }
+        let remap = match geom {
+            Some(gp) if gp.has("remaproughness") => gp.bool_or("remaproughness", true)?,
+            _ => mp.bool_or("remaproughness", true)?,
+        };
+        let boundary = crate::materials::Boundary {
+            kr: self.spectrum_tex(geom, mp, dir, "Kr", Rgb::WHITE)?,
+            kt: self.spectrum_tex(geom, mp, dir, "Kt", Rgb::WHITE)?,
+            urough: self.float_tex(geom, mp, "uroughness", 0.0)?,
+            vrough: self.float_tex(geom, mp, "vroughness", 0.0)?,
+            remap,
+            eta,
+        };
+        if ty == "kdsubsurface" {
+            let kd = self.spectrum_tex(geom, mp, dir, "Kd", Rgb::splat(0.5))?;
+            let mfp = self.spectrum_tex(geom, mp, dir, "mfp", Rgb::WHITE)?;
+            return Ok(MaterialKind::KdSubsurface(crate::materials::KdSubsurface {
+                boundary,
+                kd,
+                mfp,
+                scale,
+                table: self.bssrdf_table(g, eta),
+            }));
+        }
+        // pbrt-v3's default medium is whole milk's, in mm⁻¹.
+        let (mut sa, mut ss) = (
+            crate::spectrum::rgb(0.0011, 0.0024, 0.014),
+            crate::spectrum::rgb(2.55, 3.21, 3.77),
+        );
+        if let Some(name) = mp.string("name")? {
+            match crate::bssrdf::measured::lookup(&name) {
+                Some((a, s)) => {
+                    sa = Rgb::from_array(a);
+                    ss = Rgb::from_array(s);
+                    // The table holds reduced scattering coefficients: g must be 0.
+                    g = 0.0;
+                }
+                None => {
+                    return Err(err(
+                        &located("name"),
+                        format!(
+                            "subsurface: unknown measured medium \"{name}\" (known: {})",
+                            crate::bssrdf::measured::names()
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    ))
+                }
+            }
+        }
+        let sigma_a = self.spectrum_tex(geom, mp, dir, "sigma_a", sa)?;
+        let sigma_s = self.spectrum_tex(geom, mp, dir, "sigma_s", ss)?;
+        Ok(MaterialKind::Subsurface(crate::materials::Subsurface {
+            boundary,
+            sigma_a,
+            sigma_s,
+            scale,
+            table: self.bssrdf_table(g, eta),
+        }))
     }
 
     fn default_material(&mut self, dir: &Path, loc: &Loc) -> Result<u32, SceneError> {

@@ -32,6 +32,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::common::{Sample, TransportMode, GLOSSY, REFLECTION, TRANSMISSION};
+use crate::sampling::spline::{catmull_rom_weights, find_interval};
 use std::f64::consts::PI as PI64;
 use std::path::Path;
 
@@ -245,66 +246,6 @@ pub fn parse_bsdf(bytes: &[u8]) -> Result<FourierTable, String> {
         cdf,
         metadata,
     })
-}
-
-/// Returns the index i in [0, size-2] of the last node with `pred(i)` true
-/// (bisection; `pred` must be true then false along the indices).
-fn find_interval(size: usize, pred: impl Fn(usize) -> bool) -> usize {
-    let mut first = 0usize;
-    let mut len = size;
-    while len > 0 {
-        let half = len / 2;
-        let middle = first + half;
-        if pred(middle) {
-            first = middle + 1;
-            len -= half + 1;
-        } else {
-            len = half;
-        }
-    }
-    first.saturating_sub(1).min(size.saturating_sub(2))
-}
-
-/// Catmull-Rom spline weights: the spline through `(nodes[j], f_j)` at `x` is
-/// `Σ_{k<4} w[k] f_{offset + k}`. Tangents are central differences over the
-/// neighbouring nodes (one-sided at the ends). `None` if `x` is outside.
-fn catmull_rom_weights(nodes: &[f32], x: f32) -> Option<(isize, [f32; 4])> {
-    let n = nodes.len();
-    let first = *nodes.first()?;
-    let last = *nodes.last()?;
-    if n < 2 || !(x >= first && x <= last) {
-        return None;
-    }
-    let idx = find_interval(n, |i| nodes.get(i).is_some_and(|&v| v <= x));
-    let x0 = *nodes.get(idx)?;
-    let x1 = *nodes.get(idx + 1)?;
-    let width = x1 - x0;
-    if !(width > 0.0) {
-        return None;
-    }
-    let t = ((x - x0) / width).clamp(0.0, 1.0);
-    let t2 = t * t;
-    let t3 = t2 * t;
-    let h10 = t3 - 2.0 * t2 + t;
-    let h11 = t3 - t2;
-    let mut w = [0.0, 2.0 * t3 - 3.0 * t2 + 1.0, -2.0 * t3 + 3.0 * t2, 0.0];
-    if idx > 0 {
-        let s = width / (x1 - *nodes.get(idx - 1)?);
-        w[0] -= h10 * s;
-        w[2] += h10 * s;
-    } else {
-        w[1] -= h10;
-        w[2] += h10;
-    }
-    if idx + 2 < n {
-        let s = width / (*nodes.get(idx + 2)? - x0);
-        w[1] -= h11 * s;
-        w[3] += h11 * s;
-    } else {
-        w[1] -= h11;
-        w[2] += h11;
-    }
-    Some((idx as isize - 1, w))
 }
 
 /// Σ a_k cos(kφ) by the Chebyshev recurrence, in double precision.
