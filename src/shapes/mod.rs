@@ -7,7 +7,7 @@ pub mod loopsubdiv;
 pub mod nurbs;
 pub mod ply;
 mod quadric;
-pub mod quadrics2;
+pub mod revolution;
 mod triangle;
 
 pub use interaction::{SurfaceInteraction, NONE};

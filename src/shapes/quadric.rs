@@ -38,11 +38,11 @@ pub enum QuadricKind {
         phi_max: f32,
     },
     /// pbrt `cone`
-    Cone(super::quadrics2::Cone),
+    Cone(super::revolution::Cone),
     /// pbrt `paraboloid`
-    Paraboloid(super::quadrics2::Paraboloid),
+    Paraboloid(super::revolution::Paraboloid),
     /// pbrt `hyperboloid`
-    Hyperboloid(super::quadrics2::Hyperboloid),
+    Hyperboloid(super::revolution::Hyperboloid),
     /// pbrt `cylinder`: radius, zmin, zmax, phimax (radians)
     Cylinder {
         /// radius
@@ -193,7 +193,7 @@ impl QuadricKind {
         o: [f64; 3],
         d: [f64; 3],
         t_max: f64,
-    ) -> Option<super::quadrics2::QuadricHit> {
+    ) -> Option<super::revolution::QuadricHit> {
         match self {
             QuadricKind::Cone(c) => c.intersect(o, d, t_max),
             QuadricKind::Paraboloid(c) => c.intersect(o, d, t_max),
@@ -203,7 +203,7 @@ impl QuadricKind {
     }
 
     /// The other quadrics' local geometry.
-    fn extra_geometry(&self, p: [f64; 3], phi: f64) -> Option<super::quadrics2::Geometry> {
+    fn extra_geometry(&self, p: [f64; 3], phi: f64) -> Option<super::revolution::Geometry> {
         match self {
             QuadricKind::Cone(c) => Some(c.geometry(p, phi)),
             QuadricKind::Paraboloid(c) => Some(c.geometry(p, phi)),

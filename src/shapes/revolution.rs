@@ -1,4 +1,5 @@
-//! pbrt-v3 quadrics `Shape "cone"`, `"paraboloid"` and `"hyperboloid"`, in object space.
+//! pbrt-v3's surfaces of revolution (quadrics) `Shape "cone"`, `"paraboloid"` and
+//! `"hyperboloid"`, in object space.
 //!
 //! Each shape offers ray intersection ([`Cone::intersect`], ...), the local differential
 //! geometry of pbrt's parameterisation (`uv`, ∂p/∂u, ∂p/∂v and ∂n/∂u, ∂n/∂v from the
