@@ -253,6 +253,30 @@ fn area_lights(dir: &Path) -> Vec<(&'static str, String)> {
     write_env_map(&dir.join("env.pfm"));
     vec![
         ("sphere light", sphere_light(6.0)),
+        // pbrt-v3 samples a scaled sphere's cone with the unscaled radius (it warns "Scaling
+        // detected"); these must agree with BSDF sampling.
+        (
+            "scaled sphere light",
+            r#"AttributeBegin
+  Translate 1.6 2.4 -1.2
+  Scale 0.45 0.45 0.45
+  AreaLightSource "diffuse" "rgb L" [ 6 6 6 ]
+  Material "matte" "rgb Kd" [ 0 0 0 ]
+  Shape "sphere" "float radius" [ 1 ]
+AttributeEnd"#
+                .to_string(),
+        ),
+        (
+            "stretched sphere light",
+            r#"AttributeBegin
+  Translate -1.4 2.2 -1
+  Scale 0.7 0.3 0.5
+  AreaLightSource "diffuse" "rgb L" [ 6 6 6 ]
+  Material "matte" "rgb Kd" [ 0 0 0 ]
+  Shape "sphere" "float radius" [ 1 ]
+AttributeEnd"#
+                .to_string(),
+        ),
         (
             "quad light",
             r#"AttributeBegin
