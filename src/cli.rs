@@ -64,6 +64,10 @@ OPTIONS:
                          points, peak memory and final radius statistics as JSON
     --spp N              samples per pixel for the path tracer [default: the Sampler's
                          pixelsamples, or 16]
+    --adaptive-lights on|off
+                         photons choose their light by where its photons were useful in
+                         earlier iterations (on), or by power alone [default: the scene's
+                         \"bool adaptivelights\", or on]
     --deposit gather|atomic
                          how photons reach visible points: gather (default; no atomics,
                          identical images for any thread count) or atomic (the reference
@@ -116,6 +120,8 @@ pub struct Args {
     pub time_limit: Option<Duration>,
     /// --deposit
     pub deposit: sppm::DepositMode,
+    /// --adaptive-lights on|off
+    pub adaptive_lights: Option<bool>,
     /// --help
     pub help: bool,
     /// --version
@@ -220,6 +226,18 @@ pub fn parse_args(args: impl IntoIterator<Item = OsString>) -> Result<Args, Stri
                     ));
                 }
                 a.time_limit = Some(Duration::from_secs_f64(t));
+            }
+            "--adaptive-lights" => {
+                let v: String = value(&mut it, &s, "on or off")?;
+                a.adaptive_lights = Some(match v.as_str() {
+                    "on" => true,
+                    "off" => false,
+                    _ => {
+                        return Err(format!(
+                            "--adaptive-lights: expected on or off, found '{v}'"
+                        ))
+                    }
+                });
             }
             "--deposit" => {
                 let v: String = value(&mut it, &s, "gather or atomic")?;
@@ -463,6 +481,9 @@ fn run_sppm(scene: &Scene, args: &Args, opts: &RenderOptions, stop: &AtomicBool)
     if let Some(n) = args.write_every {
         settings.write_frequency = n;
     }
+    if let Some(a) = args.adaptive_lights {
+        settings.adaptive_lights = a;
+    }
     if args.verbose && !args.quiet {
         eprintln!("  sppm: {settings:?}");
     }
@@ -472,12 +493,13 @@ fn run_sppm(scene: &Scene, args: &Args, opts: &RenderOptions, stop: &AtomicBool)
         eprintln!();
     }
     let json = format!(
-        "{{\"integrator\": \"sppm\", \"iterations\": {}, \"max_depth\": {}, \"photons_per_iteration\": {}, \"initial_radius\": {}, \"image_write_frequency\": {}}}",
+        "{{\"integrator\": \"sppm\", \"iterations\": {}, \"max_depth\": {}, \"photons_per_iteration\": {}, \"initial_radius\": {}, \"image_write_frequency\": {}, \"adaptive_lights\": {}}}",
         settings.iterations,
         settings.max_depth,
         report.photons_per_iteration,
         json_num(report.initial_radius as f64),
-        settings.write_frequency
+        settings.write_frequency,
+        settings.adaptive_lights
     );
     Ok((report, json))
 }
@@ -546,7 +568,7 @@ pub fn stats_json(args: &Args, r: &RenderReport, settings_json: &str, path: bool
     let t = &r.times;
     let secs = |d: Duration| json_num(d.as_secs_f64());
     format!(
-        "{{\n  \"scene\": [{}],\n  \"settings\": {},\n  \"iterations_completed\": {},\n  \"stopped_early\": {},\n  \"times\": {{\"total\": {}, \"camera_pass\": {}, \"grid\": {}, \"photon_pass\": {}, \"update\": {}, \"write\": {}}},\n  \"photons_traced\": {},\n  \"visible_points\": {},\n  \"grid_cells_per_visible_point\": {},\n  \"checks_per_photon_hit\": {},\n  \"peak_memory_bytes\": {},\n  \"radius\": {{\"min\": {}, \"median\": {}, \"max\": {}}},\n  \"image\": {{\"width\": {}, \"height\": {}}}\n}}\n",
+        "{{\n  \"scene\": [{}],\n  \"settings\": {},\n  \"iterations_completed\": {},\n  \"stopped_early\": {},\n  \"times\": {{\"total\": {}, \"camera_pass\": {}, \"grid\": {}, \"photon_pass\": {}, \"update\": {}, \"write\": {}}},\n  \"photons_traced\": {},\n  \"visible_points\": {},\n  \"grid_cells_per_visible_point\": {},\n  \"checks_per_photon_hit\": {},\n  \"peak_memory_bytes\": {},\n  \"radius\": {{\"min\": {}, \"median\": {}, \"max\": {}}},\n  \"lights\": [{}],\n  \"image\": {{\"width\": {}, \"height\": {}}}\n}}\n",
         scenes.join(", "),
         settings_json,
         r.iterations,
@@ -565,6 +587,16 @@ pub fn stats_json(args: &Args, r: &RenderReport, settings_json: &str, path: bool
         json_num(r.radius.min as f64),
         json_num(r.radius.median as f64),
         json_num(r.radius.max as f64),
+        r.lights
+            .iter()
+            .map(|l| format!(
+                "{{\"photons_shot\": {}, \"photons_reaching_visible_points\": {}, \"selection_probability\": {}}}",
+                l.shot,
+                l.reached,
+                json_num(l.probability)
+            ))
+            .collect::<Vec<_>>()
+            .join(", "),
         r.width,
         r.height
     )
@@ -693,6 +725,29 @@ fn run_diff(argv: &[OsString]) -> i32 {
     EXIT_OK
 }
 
+/// One line per light (at most 16, then a count): photons shot, the share that reached a
+/// visible point, and the final selection probability.
+fn print_light_summary(lights: &[sppm::LightReport]) {
+    if lights.len() < 2 {
+        return;
+    }
+    eprintln!("  photons by light (shot, reaching visible points, final probability):");
+    for (i, l) in lights.iter().enumerate().take(16) {
+        let share = if l.shot > 0 {
+            100.0 * l.reached as f64 / l.shot as f64
+        } else {
+            0.0
+        };
+        eprintln!(
+            "    light {i}: {} shot, {share:.1}% reached, p = {:.4}",
+            l.shot, l.probability
+        );
+    }
+    if lights.len() > 16 {
+        eprintln!("    ... and {} more lights", lights.len() - 16);
+    }
+}
+
 /// The end-of-render summary on stderr.
 pub fn print_summary(r: &RenderReport, outputs: &[PathBuf], path: bool) {
     let t = &r.times;
@@ -731,6 +786,7 @@ pub fn print_summary(r: &RenderReport, outputs: &[PathBuf], path: bool) {
             "  radius: initial {:.4e}, final min {:.4e}, median {:.4e}, max {:.4e}",
             r.initial_radius, r.radius.min, r.radius.median, r.radius.max
         );
+        print_light_summary(&r.lights);
     }
     if let Some(m) = peak_memory_bytes() {
         eprintln!("  peak memory {:.1} MiB", m as f64 / (1024.0 * 1024.0));

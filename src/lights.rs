@@ -436,6 +436,23 @@ impl Light {
         }
     }
 
+    /// The power by which pbrt-v3 chooses among lights (its `Power()`): the exact flux for
+    /// most lights, but π r² L for infinite lights (without the 4π of the solid angle) and
+    /// its approximation of the spotlight's falloff. Photons start from this distribution;
+    /// their weights always use the probability actually used, so only noise depends on it.
+    pub fn selection_power(&self) -> Rgb {
+        match self {
+            Light::Infinite { map, radius, .. } => map.average() * (PI * radius * radius),
+            Light::Spot {
+                i,
+                cos_total,
+                cos_falloff,
+                ..
+            } => *i * (2.0 * PI * (1.0 - 0.5 * (cos_falloff + cos_total))),
+            _ => self.power(),
+        }
+    }
+
     /// Emitted radiance of an area light at a point with normal `n`, in direction `w`.
     #[inline]
     pub fn l(&self, n: Vec3, w: Vec3) -> Rgb {

@@ -284,7 +284,8 @@ WorldEnd
             max_depth: 9,
             photons_per_iteration: 1234,
             write_frequency: 5,
-            radius: 0.25
+            radius: 0.25,
+            ..SppmSettings::default()
         }
     );
     let d = scene("WorldBegin\nLightSource \"point\"\nWorldEnd\n");

@@ -19,6 +19,13 @@ pub struct SppmSettings {
     pub write_frequency: u32,
     /// `radius` (1)
     pub radius: f32,
+    /// `adaptivelights` (true): photons choose their light by where its photons were
+    /// useful in earlier iterations (see `sppm::photon_lights`)
+    pub adaptive_lights: bool,
+    /// `lightsamplestrategy` (a Caustica extension for SPPM: `spatial`, the light BVH, by
+    /// default; `uniform` as pbrt-v3's SPPM; `power`): how direct lighting at visible points
+    /// chooses its light
+    pub light_strategy: path::LightStrategy,
 }
 
 impl Default for SppmSettings {
@@ -29,6 +36,8 @@ impl Default for SppmSettings {
             photons_per_iteration: -1,
             write_frequency: 0,
             radius: 1.0,
+            adaptive_lights: true,
+            light_strategy: path::LightStrategy::Bvh,
         }
     }
 }

@@ -128,6 +128,49 @@ impl PhotonBins {
     }
 }
 
+/// The grid cells that some visible point's search box covers (one bit per bucket of the
+/// cell hash, so a hash collision can mark a cell that no box covers: a slight
+/// overestimate, only used to judge where photons are useful).
+#[derive(Debug, Default)]
+pub struct CoveredCells {
+    bits: Vec<u64>,
+    shift: u32,
+}
+
+impl CoveredCells {
+    /// Marks the cells of every visible point's box p ± r.
+    pub fn build(&mut self, shape: &GridShape, vps: &[VisiblePoint], radii: &[f32]) {
+        let n = shape.hash_size.max(2).next_power_of_two();
+        self.shift = 64 - n.trailing_zeros();
+        self.bits.clear();
+        self.bits.resize(n.div_ceil(64), 0);
+        for (vp, &r) in vps.iter().zip(radii) {
+            if vp.beta.is_black() {
+                continue;
+            }
+            let (lo, hi) = shape.cell_range(vp.p, r);
+            for z in lo[2]..hi[2] + 1 {
+                for y in lo[1]..hi[1] + 1 {
+                    for x in lo[0]..hi[0] + 1 {
+                        let b = bucket_of(cell_hash([x, y, z]), self.shift);
+                        self.bits[b / 64] |= 1 << (b % 64);
+                    }
+                }
+            }
+        }
+    }
+
+    /// True when some visible point's box may cover `cell`.
+    #[inline(always)]
+    pub fn contains(&self, cell: [i32; 3]) -> bool {
+        if self.bits.is_empty() {
+            return false;
+        }
+        let b = bucket_of(cell_hash(cell), self.shift);
+        self.bits[b / 64] & (1 << (b % 64)) != 0
+    }
+}
+
 /// The sum of the reflectances when every lobe is Lambertian (the common case, whose BSDF
 /// is the same for all photon directions on the reflecting side).
 #[inline]

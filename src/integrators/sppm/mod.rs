@@ -12,6 +12,7 @@
 pub mod camera_pass;
 pub mod gather;
 pub mod grid;
+pub mod photon_lights;
 pub mod photon_pass;
 pub mod update;
 
@@ -200,6 +201,20 @@ pub struct RenderReport {
     pub width: usize,
     /// its height
     pub height: usize,
+    /// per light (scene order): photons shot, photons that reached a visible point, and the
+    /// final photon selection probability
+    pub lights: Vec<LightReport>,
+}
+
+/// How one light's photons fared over a render.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LightReport {
+    /// photons that left the light
+    pub shot: u64,
+    /// of those, photons that arrived where a visible point could see them
+    pub reached: u64,
+    /// the probability of choosing the light in the last iteration
+    pub probability: f64,
 }
 
 /// Errors that stop a render.
@@ -317,8 +332,8 @@ pub fn render(
     let mut ctx = SppmContext {
         scene,
         settings,
-        light_distr: light_power_distribution(&scene.lights),
-        direct_lights: crate::lights::sampler::LightSampler::bvh(&scene.lights, &scene.geometry),
+        light_distr: Distribution1D::new(&[1.0]),
+        direct_lights: settings.light_strategy.build(scene),
         photons_per_iteration,
         grid: VisiblePointGrid::default(),
         diff_scale: 1.0 / (settings.iterations.max(1) as f32).sqrt(),
@@ -353,6 +368,10 @@ pub fn render(
         ..Default::default()
     };
     let mut totals = PhotonStats::default();
+    let n_lights = scene.lights.len();
+    let mut photon_lights =
+        photon_lights::PhotonLights::new(&scene.lights, settings.adaptive_lights);
+    let mut covered = gather::CoveredCells::default();
     let n_iter = settings.iterations;
     for iter in 0..n_iter {
         // 4.1 camera pass, parallel over tiles.
@@ -395,7 +414,9 @@ pub fn render(
             }
         }
 
-        // 4.2 grid and 4.3 photon pass.
+        // 4.2 grid and 4.3 photon pass, with this iteration's choice of lights.
+        ctx.light_distr = photon_lights.distribution().clone();
+        let mut iteration_tally = photon_lights::LightTally::new(n_lights);
         let radii: Vec<f32> = pixels.iter().map(|p| p.stats.radius).collect();
         let points = |i: usize| {
             let v = &vps[i];
@@ -428,6 +449,7 @@ pub fn render(
                         .map(|c| {
                             let _flush = fpenv::FlushDenormals::new();
                             let mut s = PhotonStats::default();
+                            let mut tally = photon_lights::LightTally::new(n_lights);
                             let lo = c * PHOTON_CHUNK as u64;
                             let hi = (lo + PHOTON_CHUNK as u64).min(photons_per_iteration);
                             for k in lo..hi {
@@ -436,6 +458,7 @@ pub fn render(
                                     iter,
                                     k,
                                     &mut s,
+                                    &mut tally,
                                     |p, wi, beta, s| {
                                         photon_pass::deposit_atomic(
                                             ctx_ref,
@@ -450,9 +473,14 @@ pub fn render(
                                     },
                                 );
                             }
-                            s
+                            (s, tally)
                         })
-                        .reduce(PhotonStats::default, PhotonStats::merge)
+                        .collect::<Vec<_>>()
+                        .into_iter()
+                        .fold(PhotonStats::default(), |acc, (s, t)| {
+                            iteration_tally.add(&t);
+                            acc.merge(s)
+                        })
                 };
                 for (a, acc) in atomics.iter().zip(accum.iter_mut()) {
                     let m = a.m.load(Ordering::Relaxed);
@@ -484,16 +512,25 @@ pub fn render(
                 report.times.grid += t2 - t1;
                 let mut stats = PhotonStats::default();
                 if let Some(shape) = shape {
+                    if photon_lights.adapts() {
+                        covered.build(&shape, &vps, &radii);
+                    }
                     let ctx_ref = &ctx;
                     let mut batch_start = 0u64;
                     while batch_start < photons_per_iteration {
                         let batch_end = (batch_start + GATHER_BATCH).min(photons_per_iteration);
                         let n_chunks = (batch_end - batch_start).div_ceil(PHOTON_CHUNK as u64);
-                        let traced: Vec<(Vec<gather::PhotonHit>, PhotonStats)> = (0..n_chunks)
+                        let covered_ref = &covered;
+                        let traced: Vec<(
+                            Vec<gather::PhotonHit>,
+                            PhotonStats,
+                            photon_lights::LightTally,
+                        )> = (0..n_chunks)
                             .into_par_iter()
                             .map(|c| {
                                 let _flush = fpenv::FlushDenormals::new();
                                 let mut s = PhotonStats::default();
+                                let mut tally = photon_lights::LightTally::new(n_lights);
                                 let lo = batch_start + c * PHOTON_CHUNK as u64;
                                 let hi = (lo + PHOTON_CHUNK as u64).min(batch_end);
                                 let mut hits = Vec::with_capacity(PHOTON_CHUNK * 2);
@@ -503,21 +540,24 @@ pub fn render(
                                         iter,
                                         k,
                                         &mut s,
+                                        &mut tally,
                                         |p, wi, beta, s| {
                                             let (cell, inside) = shape.to_grid(p);
                                             if inside {
                                                 s.lookups += 1;
                                                 hits.push(gather::PhotonHit { p, wi, beta, cell });
                                             }
+                                            inside && covered_ref.contains(cell)
                                         },
                                     );
                                 }
-                                (hits, s)
+                                (hits, s, tally)
                             })
                             .collect();
                         let mut chunks = Vec::with_capacity(traced.len());
-                        for (h, s) in traced {
+                        for (h, s, t) in traced {
                             stats = stats.merge(s);
+                            iteration_tally.add(&t);
                             chunks.push(h);
                         }
                         bins.build(&shape, &chunks);
@@ -536,6 +576,7 @@ pub fn render(
             }
         };
         totals = totals.merge(stats);
+        photon_lights.update(&iteration_tally);
         report.photons_emitted += photons_per_iteration;
         let t3 = Instant::now();
         report.times.photons += t3 - t2;
@@ -597,6 +638,13 @@ pub fn render(
         }
     }
     report.total = start.elapsed();
+    report.lights = (0..n_lights)
+        .map(|l| LightReport {
+            shot: photon_lights.total.shot[l],
+            reached: photon_lights.total.reached[l],
+            probability: photon_lights.probabilities()[l],
+        })
+        .collect();
     if totals.lookups > 0 {
         report.checks_per_lookup = totals.checks as f64 / totals.lookups as f64;
         report.deposits_per_lookup = totals.deposits as f64 / totals.lookups as f64;

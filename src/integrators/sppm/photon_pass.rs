@@ -52,7 +52,8 @@ pub fn atomic_add_f32(a: &std::sync::atomic::AtomicU32, v: f32) {
 
 #[allow(clippy::too_many_arguments)]
 /// Deposit into the reference grid with atomics (§4.3 as written): every visible point of
-/// the hit's bucket within its radius gets β·f added to Φ and 1 to M.
+/// the hit's bucket within its radius gets β·f added to Φ and 1 to M. True when the bucket
+/// held visible points (the photon arrived where it can be seen).
 #[inline]
 pub fn deposit_atomic(
     ctx: &SppmContext<'_>,
@@ -63,10 +64,10 @@ pub fn deposit_atomic(
     lobes: &[&[crate::bsdf::Lobe]],
     atomics: &[PixelAtomics],
     stats: &mut PhotonStats,
-) {
+) -> bool {
     let bucket = ctx.grid.bucket(p);
     if bucket.is_empty() {
-        return;
+        return false;
     }
     stats.lookups += 1;
     stats.checks += bucket.len() as u64;
@@ -91,17 +92,20 @@ pub fn deposit_atomic(
         a.m.fetch_add(1, Ordering::Relaxed);
         stats.deposits += 1;
     }
+    true
 }
 
 /// Trace photon `k` of `iteration`; `on_hit(p, wi, β)` is called at every hit from the
-/// second on (where the photon is deposited).
+/// second on (where the photon is deposited) and says whether a visible point can see it
+/// there, which `tally` records for the photon's light.
 #[inline]
 pub fn trace_photon(
     ctx: &SppmContext<'_>,
     iteration: u32,
     k: u64,
     stats: &mut PhotonStats,
-    mut on_hit: impl FnMut(crate::geometry::Vec3, crate::geometry::Vec3, Rgb, &mut PhotonStats),
+    tally: &mut super::photon_lights::LightTally,
+    mut on_hit: impl FnMut(crate::geometry::Vec3, crate::geometry::Vec3, Rgb, &mut PhotonStats) -> bool,
 ) {
     let scene = ctx.scene;
     let h = iteration as u64 * ctx.photons_per_iteration + k;
@@ -129,6 +133,9 @@ pub fn trace_photon(
         return;
     }
     stats.emitted += 1;
+    tally.shot[light_idx] += 1;
+    tally.emitted[light_idx] += beta.luminance() as f64;
+    let mut reached = false;
     let mut ray = le.ray;
     let mut depth = 0u32;
     let mut crossings = 0u32;
@@ -138,8 +145,12 @@ pub fn trace_photon(
             break;
         };
         let si = scene.geometry.interaction(&ray, &hit);
-        if depth > 0 {
-            on_hit(si.p, si.wo, beta, stats);
+        if depth > 0 && on_hit(si.p, si.wo, beta, stats) {
+            tally.useful[light_idx] += beta.luminance() as f64;
+            if !reached {
+                reached = true;
+                tally.reached[light_idx] += 1;
+            }
         }
         if !bsdf_at(scene, &si, TransportMode::Importance, None, &mut bsdf) {
             crossings += 1;

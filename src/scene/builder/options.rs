@@ -378,6 +378,8 @@ impl Builder {
         } else {
             wf as u32
         };
+        s.adaptive_lights = ps.bool_or("adaptivelights", true)?;
+        s.light_strategy = light_strategy(i)?;
         s.radius = ps.float_or("radius", 1.0)?;
         if !(s.radius > 0.0) || !s.radius.is_finite() {
             return Err(err(
@@ -394,20 +396,7 @@ impl Builder {
         let ps = &i.params;
         let md = ps.int_or("maxdepth", 5)?;
         let rr = ps.float_or("rrthreshold", 1.0)?;
-        let strategy = ps.string_or("lightsamplestrategy", "spatial")?;
-        let light_strategy = match strategy.as_str() {
-            "uniform" => crate::integrators::path::LightStrategy::Uniform,
-            "power" => crate::integrators::path::LightStrategy::Power,
-            "spatial" => crate::integrators::path::LightStrategy::Bvh,
-            other => {
-                return Err(err(
-                    ps.loc_of("lightsamplestrategy").unwrap_or(&i.loc),
-                    format!(
-                    "unknown lightsamplestrategy \"{other}\": expected uniform, power or spatial"
-                ),
-                ))
-            }
-        };
+        let light_strategy = light_strategy(i)?;
         let direct = match ps.string_or("directstrategy", "mis")?.as_str() {
             "mis" => crate::integrators::direct::DirectStrategy::Mis,
             "light" => crate::integrators::direct::DirectStrategy::Light,
@@ -441,5 +430,20 @@ impl Builder {
             };
             self.warn(&l, format!("{what} without a matching end"));
         }
+    }
+}
+
+/// An integrator's `lightsamplestrategy`: `spatial` (the light BVH, the default), `uniform`
+/// or `power`.
+fn light_strategy(i: &OptionDesc) -> Result<crate::integrators::path::LightStrategy, SceneError> {
+    let ps = &i.params;
+    match ps.string_or("lightsamplestrategy", "spatial")?.as_str() {
+        "uniform" => Ok(crate::integrators::path::LightStrategy::Uniform),
+        "power" => Ok(crate::integrators::path::LightStrategy::Power),
+        "spatial" => Ok(crate::integrators::path::LightStrategy::Bvh),
+        other => Err(err(
+            ps.loc_of("lightsamplestrategy").unwrap_or(&i.loc),
+            format!("unknown lightsamplestrategy \"{other}\": expected uniform, power or spatial"),
+        )),
     }
 }
