@@ -380,6 +380,7 @@ pub fn run(argv: impl IntoIterator<Item = OsString>) -> i32 {
         quiet: args.quiet,
         time_limit: args.time_limit,
         auto_radius: args.radius_auto,
+        on_image: None,
     };
     let use_path = match args.integrator.as_deref() {
         Some("path") => true,

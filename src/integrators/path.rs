@@ -409,6 +409,15 @@ pub fn render(
         height: bounds.height(),
         ..Default::default()
     };
+    if let Some(hook) = &opts.on_image {
+        (hook.0)(&crate::integrators::sppm::IterationImage {
+            iteration: spp,
+            width: bounds.width(),
+            height: bounds.height(),
+            pixels: &img,
+            elapsed: start.elapsed(),
+        });
+    }
     for path in &opts.outputs {
         crate::film::write_pixels(path, bounds, &img, 1.0)
             .map_err(|e| RenderError::Output(e.message))?;

@@ -134,6 +134,33 @@ pub struct RenderOptions {
     /// choose the initial radius from the first iteration's pixel footprints
     /// ([`AUTO_RADIUS_PIXELS`] times their median)
     pub auto_radius: bool,
+    /// called with the current image after every iteration (live previews, convergence
+    /// measurements); the image is formed only when this is set
+    pub on_image: Option<ImageHook>,
+}
+
+/// The image after an iteration, as given to [`RenderOptions::on_image`].
+pub struct IterationImage<'a> {
+    /// iterations done (for the path tracer: its samples per pixel, once, at the end)
+    pub iteration: u32,
+    /// width (the crop window's)
+    pub width: usize,
+    /// height
+    pub height: usize,
+    /// row-major pixels, the film scale applied
+    pub pixels: &'a [Rgb],
+    /// time since the render started
+    pub elapsed: Duration,
+}
+
+/// A callback for [`IterationImage`]s.
+#[derive(Clone)]
+pub struct ImageHook(pub std::sync::Arc<dyn Fn(&IterationImage<'_>) + Send + Sync>);
+
+impl std::fmt::Debug for ImageHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ImageHook")
+    }
 }
 
 /// `--radius auto`: the initial radius is this many pixel footprints (the median over the
@@ -611,17 +638,28 @@ pub fn render(
         }
         // 4.5 image write.
         let due = settings.write_frequency > 0 && (iter + 1) % settings.write_frequency == 0;
-        if due || last {
+        if due || last || opts.on_image.is_some() {
             let img: Vec<Rgb> = form_image(&layout, &pixels, iter + 1, photons_per_iteration)
                 .into_iter()
                 .map(|c| c * scene.film.scale)
                 .collect();
-            for path in &opts.outputs {
-                crate::film::write_pixels(path, layout.bounds, &img, 1.0)
-                    .map_err(|e| RenderError::Output(e.message))?;
+            if let Some(hook) = &opts.on_image {
+                (hook.0)(&IterationImage {
+                    iteration: iter + 1,
+                    width: bounds.width(),
+                    height: bounds.height(),
+                    pixels: &img,
+                    elapsed: start.elapsed(),
+                });
             }
-            if !opts.outputs.is_empty() {
-                report.writes += 1;
+            if due || last {
+                for path in &opts.outputs {
+                    crate::film::write_pixels(path, layout.bounds, &img, 1.0)
+                        .map_err(|e| RenderError::Output(e.message))?;
+                }
+                if !opts.outputs.is_empty() {
+                    report.writes += 1;
+                }
             }
             if last {
                 report.image = img;
