@@ -139,8 +139,8 @@ fn adaptation_is_the_same_for_any_number_of_threads() {
 #[test]
 fn lights_whose_photons_are_never_seen_keep_only_the_floor() {
     // A second spotlight that points away from everything the camera sees: its photons are
-    // never useful, so after the first iteration it keeps only its share of the floor (a
-    // quarter of its power share), while the useful light takes the rest.
+    // never useful, so after the first iteration it keeps only its share of the floor (half
+    // of its power share), while the useful light takes the rest.
     let text = r#"
 LookAt 0 3 5  0 0 0  0 1 0
 Camera "perspective" "float fov" [ 40 ]
@@ -161,12 +161,12 @@ WorldEnd
     assert_eq!(r.lights[1].reached, 0);
     assert!(r.lights[0].reached > 0);
     assert!(
-        (r.lights[1].probability - 0.25 * 0.5).abs() < 1e-3,
+        (r.lights[1].probability - 0.5 * 0.5).abs() < 1e-3,
         "{:?}",
         r.lights
     );
     assert!(
-        (r.lights[0].probability - (0.75 + 0.125)).abs() < 1e-3,
+        (r.lights[0].probability - (0.5 + 0.25)).abs() < 1e-3,
         "{:?}",
         r.lights
     );

@@ -418,13 +418,28 @@ fn partition<T>(items: &mut [T], pred: impl Fn(&T) -> bool) -> usize {
     k
 }
 
+/// The light BVH's share of [`LightSampler::bvh`]'s choices; the rest follow power. The
+/// tree's importance ignores visibility (a spotlight whose cone a glass sphere shadows still
+/// looks best there), so a power floor bounds how badly it can choose; measured on the
+/// benchmark scenes, 0.8 gives 10–30% less error than the tree alone in SPPM (and slightly
+/// more on veach-mis's path tracing, 0.028 against 0.024 relative MSE at 64 samples).
+pub const BVH_WEIGHT: f32 = 0.8;
+
 /// How direct lighting chooses the light it samples.
 #[derive(Clone, Debug)]
 pub enum LightSampler {
     /// a fixed distribution (uniform or by power)
     Fixed(Distribution1D),
-    /// the light BVH
-    Bvh(LightBvh),
+    /// the light BVH, mixed with the power distribution (weight `1 − w`) as a defence
+    /// against importance that ignores visibility
+    Bvh {
+        /// the tree
+        tree: LightBvh,
+        /// the power distribution
+        power: Distribution1D,
+        /// the tree's weight
+        w: f32,
+    },
 }
 
 impl LightSampler {
@@ -445,7 +460,14 @@ impl LightSampler {
     /// The light BVH over the scene's lights.
     pub fn bvh(lights: &[Light], geo: &Geometry) -> LightSampler {
         let bounds: Vec<Option<LightBounds>> = lights.iter().map(|l| l.bounds(geo)).collect();
-        LightSampler::Bvh(LightBvh::new(&bounds))
+        let LightSampler::Fixed(power) = LightSampler::power(lights) else {
+            unreachable!()
+        };
+        LightSampler::Bvh {
+            tree: LightBvh::new(&bounds),
+            power,
+            w: BVH_WEIGHT,
+        }
     }
 
     /// Chooses a light for a point `p` with shading normal `n` (zero: any direction):
@@ -460,7 +482,20 @@ impl LightSampler {
                 let (i, pmf, _) = d.sample_discrete(u);
                 (pmf > 0.0).then_some((i, pmf))
             }
-            LightSampler::Bvh(b) => b.sample(p, n, u),
+            LightSampler::Bvh { tree, power, w } => {
+                if *w >= 1.0 {
+                    return tree.sample(p, n, u);
+                }
+                let i = if u < *w {
+                    tree.sample(p, n, (u / w).min(ONE_MINUS_EPSILON))?.0
+                } else {
+                    power
+                        .sample_discrete(((u - w) / (1.0 - w)).min(ONE_MINUS_EPSILON))
+                        .0
+                };
+                let pmf = w * tree.pmf(p, n, i) + (1.0 - w) * power.discrete_pdf(i);
+                (pmf > 0.0).then_some((i, pmf))
+            }
         }
     }
 
@@ -475,7 +510,17 @@ impl LightSampler {
                     0.0
                 }
             }
-            LightSampler::Bvh(b) => b.pmf(p, n, light),
+            LightSampler::Bvh { tree, power, w } => {
+                if *w >= 1.0 {
+                    return tree.pmf(p, n, light);
+                }
+                let pp = if light < power.count() {
+                    power.discrete_pdf(light)
+                } else {
+                    0.0
+                };
+                w * tree.pmf(p, n, light) + (1.0 - w) * pp
+            }
         }
     }
 }

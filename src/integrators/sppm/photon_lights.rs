@@ -6,9 +6,9 @@
 //! grid cells that some visible point's search box covers) — so f = useful / emitted is the
 //! share of the light's flux that lands where it can be seen, independent of how often the
 //! light was chosen. The useful flux of a light is then its exact power times f, and the next
-//! iteration chooses lights by a mixture of that (weight 3/4) and the power distribution
-//! (weight 1/4, a floor: a light with power is never left out, and a light whose photons have
-//! not yet been seen keeps being tried). Tallies accumulate over all iterations so far.
+//! iteration chooses lights by an even mixture of that and the power distribution (a floor: a
+//! light with power is never left out, and a light whose photons have not yet been seen keeps
+//! being tried). Tallies accumulate over all iterations so far.
 //!
 //! Each photon's weight divides by the probability actually used for it, so every iteration
 //! stays an unbiased estimate and SPPM's convergence is untouched; the tallies are summed in
@@ -17,8 +17,11 @@
 use crate::lights::Light;
 use crate::sampling::Distribution1D;
 
-/// Weight of the tallied useful flux in the mixture (the rest is the power distribution).
-const USEFUL_WEIGHT: f64 = 0.75;
+/// Weight of the tallied useful flux in the mixture (the rest is the power distribution):
+/// on the benchmark scenes 0.5 did better than 0.75 everywhere (a light whose photons are
+/// useful by flux, a spotlight's caustic, is not always the one whose photons the image
+/// lacks most).
+const USEFUL_WEIGHT: f64 = 0.5;
 
 /// Per-light tallies of some photons (one work chunk, or the whole render).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -196,9 +199,9 @@ mod tests {
         t.emitted = vec![4.0 * 100.0, 4.0 * 300.0];
         t.useful = vec![4.0 * 100.0, 0.0];
         p.update(&t);
-        // 3/4 · 1 + 1/4 · 1/4 for light 0, the floor 1/4 · 3/4 for light 1.
-        assert!((p.probabilities()[0] - (0.75 + 0.0625)).abs() < 1e-6);
-        assert!((p.probabilities()[1] - 0.1875).abs() < 1e-6);
+        // 1/2 · 1 + 1/2 · 1/4 for light 0, the floor 1/2 · 3/4 for light 1.
+        assert!((p.probabilities()[0] - (0.5 + 0.125)).abs() < 1e-6);
+        assert!((p.probabilities()[1] - 0.375).abs() < 1e-6);
         let s: f64 = p.probabilities().iter().sum();
         assert!((s - 1.0).abs() < 1e-6);
     }

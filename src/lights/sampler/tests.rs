@@ -84,6 +84,14 @@ fn many_lights(seed: u64) -> (Geometry, Vec<Light>) {
     (g, lights)
 }
 
+/// The light BVH alone (no power floor).
+fn tree_only(lights: &[Light], g: &Geometry) -> LightSampler {
+    let LightSampler::Bvh { tree, power, .. } = LightSampler::bvh(lights, g) else {
+        unreachable!()
+    };
+    LightSampler::Bvh { tree, power, w: 1.0 }
+}
+
 fn receivers(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
     let mut rng = Rng::new(seed);
     (0..n)
@@ -106,8 +114,8 @@ fn receivers(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
 #[test]
 fn pmf_sums_to_one_and_matches_sampling() {
     let (g, lights) = many_lights(7);
-    let s = LightSampler::bvh(&lights, &g);
-    let LightSampler::Bvh(bvh) = &s else {
+    let s = tree_only(&lights, &g);
+    let LightSampler::Bvh { tree: bvh, .. } = &s else {
         unreachable!()
     };
     // Every light but the zero-power one is in the tree or beside it.
@@ -153,7 +161,12 @@ fn pmf_sums_to_one_and_matches_sampling() {
 #[test]
 fn chosen_lights_follow_the_pmf() {
     let (g, lights) = many_lights(19);
-    let s = LightSampler::bvh(&lights, &g);
+    for s in [tree_only(&lights, &g), LightSampler::bvh(&lights, &g)] {
+        chosen_lights_follow(&s, &lights);
+    }
+}
+
+fn chosen_lights_follow(s: &LightSampler, lights: &[Light]) {
     let points = receivers(6, 5);
     let mut rng = Rng::new(99);
     let n_samples = 200_000;
@@ -199,7 +212,7 @@ fn importance_is_zero_only_where_a_light_cannot_contribute() {
     // For every light and receiver: if some point of the light sends light that arrives
     // from the receiver's side of its normal, the light must have a non-zero pmf there.
     let (g, lights) = many_lights(23);
-    let s = LightSampler::bvh(&lights, &g);
+    let s = tree_only(&lights, &g);
     let mut rng = Rng::new(1);
     for (p, n) in receivers(300, 77) {
         for (i, light) in lights.iter().enumerate() {
@@ -267,7 +280,7 @@ fn fixed_distributions_and_unbounded_lights() {
     }
     // Only unbounded lights: each is chosen with probability 1/n.
     let only = vec![lights[lights.len() - 2].clone(); 3];
-    let s = LightSampler::bvh(&only, &g);
+    let s = tree_only(&only, &g);
     for i in 0..3 {
         assert!((s.pmf(Vec3::ZERO, Vec3::ZERO, i) - 1.0 / 3.0).abs() < 1e-6);
     }
