@@ -491,3 +491,387 @@ fn memory_stays_flat_over_iterations() {
         "peak memory grew from {few} to {many} bytes"
     );
 }
+
+fn run_ok(cmd: &mut Command) -> std::process::Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{:?}: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+#[test]
+fn help_lists_the_new_flags_and_subcommands() {
+    let out = run_ok(Command::new(exe()).arg("--help"));
+    let h = String::from_utf8_lossy(&out.stdout);
+    for word in [
+        "--spp",
+        "--adaptive-lights",
+        "--deposit",
+        "--display-server",
+        "--reference",
+        "--convergence-plot",
+        "diff",
+        "plot",
+        "info",
+        "completions",
+        "--version",
+    ] {
+        assert!(h.contains(word), "--help does not mention {word}: {h}");
+    }
+    for sub in ["diff", "plot", "info", "completions"] {
+        let out = run_ok(Command::new(exe()).args([sub, "--help"]));
+        assert!(!out.stdout.is_empty(), "{sub} --help printed nothing");
+    }
+    let out = run_ok(Command::new(exe()).arg("--version"));
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("caustica "));
+}
+
+#[test]
+fn mistyped_flags_get_a_suggestion_and_exit_2() {
+    let out = Command::new(exe())
+        .args(["--iteratons", "3"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("'--iterations'"), "no suggestion: {err}");
+    // Values are checked with meaningful messages, all usage errors.
+    for (args, msg) in [
+        (vec!["--time-limit", "-1"], "non-negative"),
+        (vec!["--cropwindow", "0", "1.5", "0", "1"], "[0,1]"),
+        (vec!["--display-server", "nowhere"], "HOST:PORT"),
+        (vec!["--adaptive-lights", "maybe"], "on, off"),
+        (vec!["--deposit", "scatter"], "gather, atomic"),
+        (vec!["--convergence-plot", "c.png"], "--reference"),
+        (
+            vec!["--reference", "r.exr", "--convergence-plot", "c.jpg"],
+            ".png",
+        ),
+        (vec!["diff", "a.exr", "b.exr", "--blocks", "65"], "1..=64"),
+        (vec!["plot", "a.json"], "--out"),
+        (vec!["completions", "tcsh"], "bash"),
+    ] {
+        let out = Command::new(exe()).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(msg), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn completions_are_generated_for_bash_zsh_and_fish() {
+    for shell in ["bash", "zsh", "fish"] {
+        let out = run_ok(Command::new(exe()).args(["completions", shell]));
+        let script = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            script.contains("caustica") && script.contains("display-server"),
+            "{shell}: {script}"
+        );
+    }
+}
+
+#[test]
+fn progress_without_a_terminal_is_plain_lines() {
+    let dir = TempDir::new("plain");
+    let scene = write_scene(&dir, 3, 16);
+    let out = run_ok(
+        Command::new(exe())
+            .arg(&scene)
+            .arg("--outfile")
+            .arg(dir.path("p.pfm"))
+            .stderr(Stdio::piped()),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains('\r'), "carriage returns in a log: {err:?}");
+    assert!(
+        err.contains("iteration 1/3") && err.contains("iteration 3/3"),
+        "{err}"
+    );
+    assert!(err.contains("Mphotons/s") && err.contains("ETA"), "{err}");
+}
+
+#[test]
+fn stats_hold_the_settings_lights_and_are_valid_json() {
+    let dir = TempDir::new("statsjson");
+    let scene = write_scene(&dir, 2, 16);
+    let stats = dir.path("s.json");
+    run_ok(
+        Command::new(exe())
+            .arg(&scene)
+            .args(["--quiet", "--adaptive-lights", "off", "--deposit", "atomic"])
+            .arg("--stats")
+            .arg(&stats)
+            .arg("--outfile")
+            .arg(dir.path("s.pfm")),
+    );
+    let text = std::fs::read_to_string(&stats).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
+    assert_eq!(v["settings"]["integrator"], "sppm");
+    assert_eq!(v["settings"]["adaptive_lights"], false);
+    assert_eq!(v["iterations_completed"], 2);
+    assert_eq!(v["image"]["width"], 16);
+    let lights = v["lights"].as_array().expect("a per-light array");
+    assert_eq!(lights.len(), 1);
+    assert_eq!(lights[0]["photons_shot"], 10000);
+    assert!(lights[0]["selection_probability"].as_f64().unwrap() > 0.99);
+    assert!(v["times"]["photon_pass"].as_f64().unwrap() >= 0.0);
+    // No reference: no convergence entries.
+    assert!(v.get("convergence").is_none());
+}
+
+/// Renders the reference (more iterations) and a shorter render measured against it.
+fn reference_render(dir: &TempDir, iterations: &str) -> (PathBuf, PathBuf, PathBuf) {
+    let scene = write_scene(dir, 6, 20);
+    let reference = dir.path("ref.exr");
+    run_ok(
+        Command::new(exe())
+            .arg(&scene)
+            .args(["--quiet", "--iterations", "24", "--outfile"])
+            .arg(&reference),
+    );
+    let img = dir.path(&format!("r{iterations}.exr"));
+    let stats = dir.path(&format!("r{iterations}.json"));
+    let out = run_ok(
+        Command::new(exe())
+            .arg(&scene)
+            .args(["--iterations", iterations, "--outfile"])
+            .arg(&img)
+            .arg("--reference")
+            .arg(&reference)
+            .arg("--stats")
+            .arg(&stats)
+            .arg("--convergence-plot")
+            .arg(dir.path(&format!("r{iterations}.png"))),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("relMSE"),
+        "no final figures in the summary: {err}"
+    );
+    (reference, img, stats)
+}
+
+#[test]
+fn reference_records_every_iteration_and_matches_diff() {
+    let dir = TempDir::new("reference");
+    let (reference, img, stats) = reference_render(&dir, "5");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let conv = v["convergence"].as_array().expect("a convergence array");
+    assert_eq!(conv.len(), 5, "one entry per iteration: {conv:?}");
+    let mut last_t = 0.0;
+    for (i, c) in conv.iter().enumerate() {
+        assert_eq!(c["iteration"], i as u64 + 1);
+        let t = c["seconds"].as_f64().unwrap();
+        assert!(t >= last_t, "times go backwards: {conv:?}");
+        last_t = t;
+        assert!(c["mse"].as_f64().unwrap() > 0.0 && c["rel_mse"].as_f64().unwrap() > 0.0);
+    }
+    // The final relMSE equals `caustica diff` of the output against the reference.
+    let out = run_ok(Command::new(exe()).arg("diff").arg(&img).arg(&reference));
+    let report = String::from_utf8_lossy(&out.stdout);
+    let line = report
+        .lines()
+        .find(|l| l.trim_start().starts_with("relMSE"))
+        .expect("a relMSE line");
+    let from_diff: f64 = line.split_whitespace().nth(4).unwrap().parse().unwrap();
+    let recorded = conv[4]["rel_mse"].as_f64().unwrap();
+    assert!(
+        (recorded - from_diff).abs() <= 1e-6 * from_diff,
+        "stats {recorded} vs diff {from_diff}"
+    );
+    // RMSE² per channel averaged gives the MSE.
+    let rmse_line = report
+        .lines()
+        .find(|l| l.trim_start().starts_with("RMSE"))
+        .unwrap();
+    let rmse: Vec<f64> = rmse_line
+        .split_whitespace()
+        .skip(1)
+        .take(3)
+        .map(|s| s.parse().unwrap())
+        .collect();
+    let mse = rmse.iter().map(|r| r * r).sum::<f64>() / 3.0;
+    let recorded_mse = conv[4]["mse"].as_f64().unwrap();
+    assert!(
+        (recorded_mse - mse).abs() <= 1e-5 * mse,
+        "{recorded_mse} vs {mse}"
+    );
+}
+
+fn png_size(p: &Path) -> (usize, usize) {
+    let bytes = std::fs::read(p).unwrap();
+    assert_eq!(
+        &bytes[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is no PNG",
+        p.display()
+    );
+    let img = read(p);
+    (img.width, img.height)
+}
+
+#[test]
+fn convergence_plots_are_pngs_of_the_expected_size() {
+    let dir = TempDir::new("plots");
+    let (_, _, stats_a) = reference_render(&dir, "3");
+    let (_, _, stats_b) = reference_render(&dir, "6");
+    assert_eq!(png_size(&dir.path("r3.png")), (800, 600));
+    let plot = dir.path("both.png");
+    run_ok(
+        Command::new(exe())
+            .arg("plot")
+            .arg(&stats_a)
+            .arg(&stats_b)
+            .arg("--out")
+            .arg(&plot),
+    );
+    let (w, h) = png_size(&plot);
+    assert_eq!((w, h), (800, 600));
+    // Two coloured lines on a white page: some pixels are neither white nor grey.
+    let img = read(&plot);
+    let coloured = img
+        .pixels
+        .iter()
+        .filter(|p| (p[0] - p[1]).abs() > 0.2 || (p[1] - p[2]).abs() > 0.2)
+        .count();
+    assert!(coloured > 100, "{coloured} coloured pixels");
+    // A stats file without measurements is an error.
+    let plain = dir.path("plain.json");
+    run_ok(
+        Command::new(exe())
+            .arg(write_scene(&dir, 1, 8))
+            .args(["--quiet", "--stats"])
+            .arg(&plain)
+            .arg("--outfile")
+            .arg(dir.path("plain.pfm")),
+    );
+    let out = Command::new(exe())
+        .arg("plot")
+        .arg(&plain)
+        .arg("--out")
+        .arg(dir.path("no.png"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("convergence"));
+    assert!(!dir.path("no.png").exists());
+}
+
+#[test]
+fn a_missing_or_odd_sized_reference_is_an_error_before_rendering() {
+    let dir = TempDir::new("badref");
+    let scene = write_scene(&dir, 2, 16);
+    let odd = dir.path("odd.pfm");
+    caustica::imageio::write_image(
+        &odd,
+        &caustica::imageio::RgbImage {
+            width: 8,
+            height: 16,
+            pixels: vec![[0.5; 3]; 128],
+        },
+    )
+    .unwrap();
+    for reference in [odd, dir.path("missing.exr")] {
+        let img = dir.path("x.pfm");
+        let out = Command::new(exe())
+            .arg(&scene)
+            .arg("--outfile")
+            .arg(&img)
+            .arg("--reference")
+            .arg(&reference)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.contains("reference"), "{err}");
+        assert!(!err.contains("iteration"), "rendered anyway: {err}");
+        assert!(!img.exists());
+    }
+    let out = Command::new(exe())
+        .arg(&scene)
+        .arg("--reference")
+        .arg(dir.path("odd.pfm"))
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("8x16"));
+}
+
+#[test]
+fn info_describes_the_cornell_box_without_rendering() {
+    let dir = TempDir::new("info");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.pbrt");
+    let out = run_ok(
+        Command::new(exe())
+            .current_dir(&dir.0)
+            .arg("info")
+            .arg(&scene),
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    for word in [
+        "cornell-box.pbrt",
+        "camera: perspective",
+        "film: 400x400 pixels",
+        "caustica.exr",
+        "integrator: sppm, 64 iterations, max depth 8, 200000 photons per iteration",
+        "triangles",
+        "sphere",
+        "lights: 2",
+        "area",
+        "power",
+        "materials:",
+        "matte",
+        "glass",
+        "mirror",
+        "textures:",
+        "warnings:",
+    ] {
+        assert!(text.contains(word), "info lacks {word:?}:\n{text}");
+    }
+    // Nothing was rendered or written.
+    assert_eq!(std::fs::read_dir(&dir.0).unwrap().count(), 0);
+    // A bad scene is a located error with status 1.
+    let bad = dir.path("bad.pbrt");
+    std::fs::write(
+        &bad,
+        "WorldBegin\nShape \"sphere\" \"float radius\" [ 1\nWorldEnd\n",
+    )
+    .unwrap();
+    let out = Command::new(exe()).arg("info").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.pbrt:2:"));
+}
+
+#[test]
+fn diff_blocks_and_scale() {
+    let dir = TempDir::new("blocks");
+    let a = dir.path("a.pfm");
+    let b = dir.path("b.pfm");
+    let mk = |v: f32| caustica::imageio::RgbImage {
+        width: 8,
+        height: 8,
+        pixels: vec![[v, v, v]; 64],
+    };
+    caustica::imageio::write_image(&a, &mk(0.5)).unwrap();
+    caustica::imageio::write_image(&b, &mk(0.25)).unwrap();
+    let out = run_ok(
+        Command::new(exe())
+            .arg("diff")
+            .arg(&a)
+            .arg(&b)
+            .args(["--blocks", "2", "--scale", "0.5", "--out"])
+            .arg(dir.path("d.pfm")),
+    );
+    let report = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        report.contains("2.000"),
+        "the A/B luminance ratio of 2: {report}"
+    );
+    // |d| = 0.25 at scale 0.5: half intensity.
+    let d = read(&dir.path("d.pfm"));
+    assert!((d.pixels[0][0] - 0.5).abs() < 1e-6, "{:?}", d.pixels[0]);
+}

@@ -89,7 +89,11 @@ fn tree_only(lights: &[Light], g: &Geometry) -> LightSampler {
     let LightSampler::Bvh { tree, power, .. } = LightSampler::bvh(lights, g) else {
         unreachable!()
     };
-    LightSampler::Bvh { tree, power, w: 1.0 }
+    LightSampler::Bvh {
+        tree,
+        power,
+        w: 1.0,
+    }
 }
 
 fn receivers(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {

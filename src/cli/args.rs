@@ -1,0 +1,386 @@
+//! The command line's grammar (clap derive) and the checks of its values.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+use std::time::Duration;
+
+const ABOUT: &str =
+    "caustica: a physically based renderer (stochastic progressive photon mapping) for pbrt-v3 scenes";
+
+const LONG_ABOUT: &str = "\
+caustica: a physically based renderer (stochastic progressive photon mapping) for pbrt-v3 scenes
+
+With no SCENE, renders the built-in demo scene (a Cornell box with a mirror sphere and a glass \
+sphere) to caustica.exr and caustica.png. Several SCENE files are read in order as one scene, as \
+pbrt does. Values given here override the scene's.";
+
+const AFTER_HELP: &str = "\
+INTERRUPTING:
+    The first Ctrl-C (SIGINT or SIGTERM) finishes the running iteration, writes the image and
+    exits with status 130; a second one exits at once, leaving the last written image intact.
+
+EXIT STATUS:
+    0 done, 1 scene or render error, 2 usage error, 130 interrupted";
+
+/// The whole command line.
+#[derive(Debug, Parser)]
+#[command(
+    name = "caustica",
+    version,
+    about = ABOUT,
+    long_about = LONG_ABOUT,
+    after_help = AFTER_HELP,
+    args_override_self = true,
+    args_conflicts_with_subcommands = true
+)]
+pub struct Cli {
+    /// a subcommand instead of a render
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// the render's arguments
+    #[command(flatten)]
+    pub render: RenderArgs,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Compare two images: per-channel means, RMSE and relative MSE, and a false-colour
+    /// difference image
+    Diff(DiffArgs),
+    /// Plot relMSE against time (log-log) from --stats files of renders run with --reference
+    Plot(PlotArgs),
+    /// Describe a scene without rendering it: shapes, lights, materials, textures, camera, film,
+    /// integrator and the warnings
+    Info(InfoArgs),
+    /// Print a shell completion script (e.g. `caustica completions bash > caustica.bash`)
+    Completions {
+        /// the shell
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+}
+
+// The value enums' variants carry no doc comments: clap would list those in the help, which
+// already says what each value means.
+
+/// `--integrator`: `sppm` (stochastic progressive photon mapping) or `path`.
+#[allow(missing_docs)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum IntegratorChoice {
+    Sppm,
+    Path,
+}
+
+/// `on` or `off`.
+#[allow(missing_docs)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+/// `--deposit`: `gather` (no atomics, identical images for any thread count) or `atomic`
+/// (the reference design: a grid of visible points and atomic adds).
+#[allow(missing_docs)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
+pub enum DepositChoice {
+    #[default]
+    Gather,
+    Atomic,
+}
+
+/// `--radius`: a world-space value or `auto`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RadiusArg {
+    /// measure the pixel footprint at the first iteration
+    Auto,
+    /// this radius in world units
+    World(f32),
+}
+
+/// A render's arguments (the top level of the command line).
+#[derive(Clone, Debug, Default, Args)]
+pub struct RenderArgs {
+    /// pbrt-v3 scene files, read in order as one scene [default: the built-in demo scene]
+    #[arg(value_name = "SCENE")]
+    pub scenes: Vec<PathBuf>,
+
+    /// Write the image to F instead of the scene's Film filename; the format follows the
+    /// extension: .exr (32-bit float), .pfm, .png (sRGB, 8-bit) [default: the Film's
+    /// "filename", or pbrt.exr]
+    #[arg(long, value_name = "F", help_heading = "Output")]
+    pub outfile: Option<PathBuf>,
+
+    /// Worker threads [default: one per core]
+    #[arg(long, value_name = "N", value_parser = positive::<usize>)]
+    pub nthreads: Option<usize>,
+
+    /// Divide the iteration count by 16 (at least 1), as pbrt's --quick
+    #[arg(long)]
+    pub quick: bool,
+
+    /// No progress bar, summary or warnings
+    #[arg(long, help_heading = "Output")]
+    pub quiet: bool,
+
+    /// Also print the parameters in use
+    #[arg(short, long, help_heading = "Output")]
+    pub verbose: bool,
+
+    /// Render only this part of the image (fractions in [0,1], X0 < X1, Y0 < Y1) [default: the
+    /// Film's cropwindow, or all of it]
+    #[arg(long, num_args = 4, value_names = ["X0", "X1", "Y0", "Y1"],
+          value_parser = unit_interval, allow_negative_numbers = true)]
+    pub cropwindow: Option<Vec<f32>>,
+
+    /// The integrator [default: the scene's; integrators Caustica does not have (bdpt,
+    /// mlt, ...) fall back to sppm]
+    #[arg(
+        long,
+        value_enum,
+        value_name = "sppm|path",
+        hide_possible_values = true
+    )]
+    pub integrator: Option<IntegratorChoice>,
+
+    /// SPPM iterations [default: the scene's numiterations, or 64]
+    #[arg(long, value_name = "N", value_parser = positive::<u32>, help_heading = "SPPM")]
+    pub iterations: Option<u32>,
+
+    /// Photons per iteration [default: the scene's photonsperiteration, or one per pixel]
+    #[arg(long, value_name = "N", value_parser = positive::<u64>, help_heading = "SPPM")]
+    pub photons: Option<u64>,
+
+    /// Initial gather radius in world units, or 'auto': measure, at the first iteration's
+    /// visible points, how wide one pixel is on the surface and start with twice the median
+    /// of that [default: the scene's radius, or 1, as in pbrt-v3]
+    #[arg(long, value_name = "R|auto", value_parser = radius, allow_negative_numbers = true,
+          help_heading = "SPPM")]
+    pub radius: Option<RadiusArg>,
+
+    /// Also write the image every N iterations [default: the scene's imagewritefrequency, or
+    /// only at the end]
+    #[arg(long, value_name = "N", value_parser = positive::<u32>, help_heading = "Output")]
+    pub write_every: Option<u32>,
+
+    /// Stop after the iteration during which this much time has passed and write the image of
+    /// the iterations done [default: no limit]
+    #[arg(long, value_name = "SECONDS", value_parser = seconds, allow_negative_numbers = true)]
+    pub time_limit: Option<Duration>,
+
+    /// Write the scene, settings, per-pass times, photons traced, visible points, peak memory,
+    /// final radius statistics, per-light photons and the --reference measurements as JSON
+    #[arg(long, value_name = "FILE.json", help_heading = "Output")]
+    pub stats: Option<PathBuf>,
+
+    /// Samples per pixel for the path tracer [default: the Sampler's pixelsamples, or 16]
+    #[arg(long, value_name = "N", value_parser = positive::<u32>, help_heading = "Path tracer")]
+    pub spp: Option<u32>,
+
+    /// Photons choose their light by where its photons were useful in earlier iterations (on),
+    /// or by power alone [default: the scene's "bool adaptivelights", or on]
+    #[arg(
+        long,
+        value_enum,
+        value_name = "on|off",
+        hide_possible_values = true,
+        help_heading = "SPPM"
+    )]
+    pub adaptive_lights: Option<OnOff>,
+
+    /// How photons reach visible points: gather (no atomics, identical images for any thread
+    /// count) or atomic (a grid of visible points and atomic adds) [default: gather]
+    #[arg(
+        long,
+        value_enum,
+        value_name = "gather|atomic",
+        hide_possible_values = true,
+        help_heading = "SPPM"
+    )]
+    pub deposit: Option<DepositChoice>,
+
+    /// Send the image after every iteration to the tev viewer listening at HOST:PORT (start
+    /// it with `tev --hostname HOST:PORT`); a viewer that is not there only gives a warning
+    #[arg(long, value_name = "HOST:PORT", value_parser = host_port,
+          help_heading = "Preview and convergence")]
+    pub display_server: Option<String>,
+
+    /// Measure after every iteration the MSE and relative MSE of the image against this
+    /// reference image (EXR, PFM or PNG of the rendered size); they go into --stats and the
+    /// summary
+    #[arg(long, value_name = "REF.exr", help_heading = "Preview and convergence")]
+    pub reference: Option<PathBuf>,
+
+    /// Draw relMSE against time (log-log axes, 800x600 pixels) of this render to a PNG
+    /// file; needs --reference
+    #[arg(long, value_name = "FILE.png", value_parser = png_path, requires = "reference",
+          help_heading = "Preview and convergence")]
+    pub convergence_plot: Option<PathBuf>,
+}
+
+impl RenderArgs {
+    /// Checks across values that clap cannot express.
+    pub fn validate(&self) -> Result<(), String> {
+        if let Some(c) = self.crop() {
+            if c[0] >= c[1] || c[2] >= c[3] {
+                return Err(format!(
+                    "--cropwindow: expected X0 < X1 and Y0 < Y1, found {} {} {} {}",
+                    c[0], c[1], c[2], c[3]
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The crop window, if given (the last one: clap keeps the values of every
+    /// `--cropwindow`, four each).
+    pub fn crop(&self) -> Option<[f32; 4]> {
+        let c = self.cropwindow.as_ref()?;
+        let last = c.get(c.len().checked_sub(4)?..)?;
+        Some([last[0], last[1], last[2], last[3]])
+    }
+}
+
+/// `caustica diff A B [--out DIFF.png] [--scale S] [--blocks N]`.
+#[derive(Clone, Debug, Args)]
+#[command(long_about = "\
+Prints per-channel means, RMSE and relative MSE of two images (EXR, PFM or PNG) and can write a \
+false-colour difference image (red: A brighter, blue: B brighter). B is the reference.")]
+pub struct DiffArgs {
+    /// the first image
+    #[arg(value_name = "A")]
+    pub a: PathBuf,
+    /// the second image (the reference)
+    #[arg(value_name = "B")]
+    pub b: PathBuf,
+    /// Write a false-colour difference image to this file
+    #[arg(long, value_name = "DIFF.png")]
+    pub out: Option<PathBuf>,
+    /// The difference mapped to full intensity [default: the 99th percentile of the difference]
+    #[arg(long, value_name = "S", value_parser = positive_number)]
+    pub scale: Option<f32>,
+    /// Also print the ratio of A's to B's mean luminance over an N x N grid of blocks (1 to 64)
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=64))]
+    pub blocks: Option<u16>,
+}
+
+/// `caustica plot STATS.json... --out FILE.png`.
+#[derive(Clone, Debug, Args)]
+pub struct PlotArgs {
+    /// --stats files of renders run with --reference; one line each, labelled by the file name
+    #[arg(value_name = "STATS.json", required = true)]
+    pub stats: Vec<PathBuf>,
+    /// The PNG file to draw (800x600 pixels, relMSE against seconds on log-log axes)
+    #[arg(long, value_name = "FILE.png", value_parser = png_path, required = true)]
+    pub out: PathBuf,
+}
+
+/// `caustica info SCENE...`.
+#[derive(Clone, Debug, Args)]
+pub struct InfoArgs {
+    /// pbrt-v3 scene files, read in order as one scene [default: the built-in demo scene]
+    #[arg(value_name = "SCENE")]
+    pub scenes: Vec<PathBuf>,
+}
+
+/// A whole number above zero.
+fn positive<T: std::str::FromStr + PartialOrd + Default>(s: &str) -> Result<T, String> {
+    match s.parse::<T>() {
+        Ok(v) if v > T::default() => Ok(v),
+        _ => Err("expected a positive integer".into()),
+    }
+}
+
+/// A finite number above zero.
+fn positive_number(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
+        _ => Err("expected a positive number".into()),
+    }
+}
+
+fn unit_interval(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        Ok(_) => Err("values must lie in [0,1]".into()),
+        Err(_) => Err("expected a number in [0,1]".into()),
+    }
+}
+
+fn radius(s: &str) -> Result<RadiusArg, String> {
+    if s == "auto" {
+        return Ok(RadiusArg::Auto);
+    }
+    match s.parse::<f32>() {
+        Ok(r) if r > 0.0 && r.is_finite() => Ok(RadiusArg::World(r)),
+        _ => Err("expected a positive number or 'auto'".into()),
+    }
+}
+
+fn seconds(s: &str) -> Result<Duration, String> {
+    match s.parse::<f64>() {
+        Ok(t) if t >= 0.0 && t.is_finite() && t < 1e15 => Ok(Duration::from_secs_f64(t)),
+        _ => Err("expected a non-negative number of seconds".into()),
+    }
+}
+
+fn host_port(s: &str) -> Result<String, String> {
+    match s.rsplit_once(':') {
+        Some((host, port)) if !host.is_empty() && port.parse::<u16>().is_ok() => Ok(s.into()),
+        _ => Err("expected HOST:PORT, e.g. 127.0.0.1:14158".into()),
+    }
+}
+
+fn png_path(s: &str) -> Result<PathBuf, String> {
+    if s.to_ascii_lowercase().ends_with(".png") {
+        Ok(PathBuf::from(s))
+    } else {
+        Err("expected a file name ending in .png".into())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn the_command_line_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn the_last_of_a_repeated_flag_wins() {
+        let argv = [
+            "--iterations",
+            "3",
+            "--iterations",
+            "4",
+            "--cropwindow",
+            "0",
+            "1",
+            "0",
+            "1",
+            "--cropwindow",
+            "0",
+            "0.5",
+            "0",
+            "0.5",
+        ];
+        let cli = crate::cli::parse_args(argv.map(std::ffi::OsString::from)).unwrap();
+        assert_eq!(cli.render.iterations, Some(4));
+        assert_eq!(cli.render.crop(), Some([0.0, 0.5, 0.0, 0.5]));
+    }
+
+    #[test]
+    fn values_are_checked() {
+        assert!(positive::<u32>("0").is_err());
+        assert_eq!(positive::<u32>("3"), Ok(3));
+        assert_eq!(radius("auto"), Ok(RadiusArg::Auto));
+        assert!(radius("-1").is_err() && radius("inf").is_err());
+        assert!(seconds("-1").is_err() && seconds("nan").is_err());
+        assert!(host_port("localhost:14158").is_ok() && host_port("14158").is_err());
+        assert!(png_path("a.PNG").is_ok() && png_path("a.jpg").is_err());
+    }
+}

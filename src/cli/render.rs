@@ -1,0 +1,345 @@
+//! The render driver: load the scene, apply the command line, render, report.
+
+use super::args::{DepositChoice, IntegratorChoice, OnOff, RadiusArg, RenderArgs};
+use super::convergence::Convergence;
+use super::display::Display;
+use super::progress::Progress;
+use super::stats::{Settings, Stats};
+use super::{summary, DEMO_SCENE, EXIT_ERROR, EXIT_INTERRUPTED, EXIT_OK};
+use crate::integrators::sppm::{self, ImageHook, RenderOptions, RenderReport};
+use crate::integrators::IntegratorSettings;
+use crate::scene::{self, Scene};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Load the scenes named on the command line (or the demo scene).
+pub fn load(scenes: &[PathBuf]) -> Result<Scene, scene::SceneError> {
+    if scenes.is_empty() {
+        return scene::load_str(DEMO_SCENE, "cornell-box.pbrt (built in)", Path::new("."));
+    }
+    if scenes.len() == 1 {
+        return scene::load_file(&scenes[0]);
+    }
+    let dir = scenes[0].parent().unwrap_or(Path::new(".")).to_path_buf();
+    let mut b = scene::Builder::new(&dir);
+    for s in scenes {
+        scene::parser::parse_file(s, &mut b)?;
+    }
+    b.finish()
+}
+
+/// Install SIGINT/SIGTERM handlers: the first sets the flag, a second exits with 130.
+fn install_signal_handlers() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // Registered first, so it sees the flag before the second handler sets it.
+        let _ =
+            signal_hook::flag::register_conditional_shutdown(sig, EXIT_INTERRUPTED, flag.clone());
+        let _ = signal_hook::flag::register(sig, flag.clone());
+    }
+    flag
+}
+
+/// The files to write: --outfile, the Film's filename, or the demo scene's two files.
+fn outputs(args: &RenderArgs, scene: &Scene) -> Vec<PathBuf> {
+    match &args.outfile {
+        Some(f) => vec![f.clone()],
+        None if args.scenes.is_empty() => {
+            vec![PathBuf::from("caustica.exr"), PathBuf::from("caustica.png")]
+        }
+        None => vec![scene.film.filename.clone()],
+    }
+}
+
+/// What watches the images during the render (`--display-server`, `--reference`).
+#[derive(Clone, Default)]
+struct Watchers {
+    display: Option<Arc<Display>>,
+    convergence: Option<Arc<Convergence>>,
+}
+
+impl Watchers {
+    /// Loads the reference (an error if it is missing or of the wrong size) and connects
+    /// to the viewer (a warning if that fails).
+    fn new(
+        args: &RenderArgs,
+        scene: &Scene,
+        outputs: &[PathBuf],
+        progress: &Arc<Progress>,
+    ) -> Result<Watchers, String> {
+        let b = scene.film.pixel_bounds();
+        let (w, h) = (b.width(), b.height());
+        let convergence = match &args.reference {
+            Some(r) => Some(Arc::new(Convergence::load(r, w, h)?)),
+            None => None,
+        };
+        let display = args.display_server.as_ref().and_then(|addr| {
+            let name = outputs[0].display().to_string();
+            Display::connect(addr, &name, w, h, progress.clone()).map(Arc::new)
+        });
+        Ok(Watchers {
+            display,
+            convergence,
+        })
+    }
+
+    fn hook(&self) -> Option<ImageHook> {
+        if self.display.is_none() && self.convergence.is_none() {
+            return None;
+        }
+        let w = self.clone();
+        Some(ImageHook(Arc::new(move |img| {
+            if let Some(d) = &w.display {
+                d.show(img);
+            }
+            if let Some(c) = &w.convergence {
+                c.record(img);
+            }
+        })))
+    }
+}
+
+/// Loads the scene and applies the crop window; prints the warnings; checks the outputs.
+fn prepare(args: &RenderArgs) -> Result<(Scene, Vec<PathBuf>), String> {
+    let mut scene = load(&args.scenes).map_err(|e| e.to_string())?;
+    if !args.quiet {
+        for w in &scene.warnings {
+            eprintln!("{w}");
+        }
+    }
+    if let Some(c) = args.crop() {
+        scene.film.crop = c;
+    }
+    let outputs = outputs(args, &scene);
+    for o in &outputs {
+        crate::imageio::format_for_path(o).map_err(|e| format!("error: {}", e.message))?;
+    }
+    Ok((scene, outputs))
+}
+
+/// Renders as the command line says; returns the exit status.
+pub fn run(args: &RenderArgs) -> i32 {
+    if let Some(n) = args.nthreads {
+        // Only fails if a pool exists already (not the case in the binary).
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global();
+    }
+    let stop = install_signal_handlers();
+    let progress = Arc::new(Progress::new(args.quiet));
+    let prepared = prepare(args).and_then(|(scene, outputs)| {
+        let w =
+            Watchers::new(args, &scene, &outputs, &progress).map_err(|e| format!("error: {e}"))?;
+        Ok((scene, outputs, w))
+    });
+    let (scene, outputs, watchers) = match prepared {
+        Ok(p) => p,
+        Err(e) => {
+            // Scene errors print like a compiler's (they carry their own "error:").
+            eprintln!("{e}");
+            return EXIT_ERROR;
+        }
+    };
+    let result = render(&scene, args, &outputs, &watchers, &progress, &stop);
+    progress.finish();
+    if let Some(d) = &watchers.display {
+        d.finish();
+    }
+    match result {
+        Ok((report, settings, path)) => Finished {
+            args,
+            report: &report,
+            settings,
+            path,
+            outputs: &outputs,
+            convergence: watchers.convergence.as_deref(),
+        }
+        .report(stop.load(Ordering::Relaxed)),
+        Err(e) => {
+            eprintln!("\n{e}");
+            EXIT_ERROR
+        }
+    }
+}
+
+/// A render's result: the report, the settings in use and whether the path tracer ran.
+type RunResult = Result<(RenderReport, Settings, bool), sppm::RenderError>;
+
+fn render(
+    scene: &Scene,
+    args: &RenderArgs,
+    outputs: &[PathBuf],
+    watchers: &Watchers,
+    progress: &Progress,
+    stop: &AtomicBool,
+) -> RunResult {
+    // `..Default::default()` keeps this building when RenderOptions gains a field.
+    #[allow(clippy::needless_update)]
+    let opts = RenderOptions {
+        deposit: match args.deposit.unwrap_or_default() {
+            DepositChoice::Gather => sppm::DepositMode::Gather,
+            DepositChoice::Atomic => sppm::DepositMode::Atomic,
+        },
+        outputs: outputs.to_vec(),
+        quiet: args.quiet,
+        time_limit: args.time_limit,
+        auto_radius: args.radius == Some(RadiusArg::Auto),
+        on_image: watchers.hook(),
+        ..Default::default()
+    };
+    let use_path = match args.integrator {
+        Some(i) => i == IntegratorChoice::Path,
+        None => matches!(scene.integrator, IntegratorSettings::Path(_)),
+    };
+    if !use_path && scene.materials.iter().any(|m| m.has_bssrdf()) {
+        progress.warn(
+            "warning: SPPM renders the surface of subsurface materials only (a dielectric boundary, as pbrt-v3's SPPM does); light scattering inside them needs --integrator path",
+        );
+    }
+    if use_path {
+        run_path(scene, args, &opts, stop).map(|(r, s)| (r, s, true))
+    } else {
+        run_sppm(scene, args, &opts, stop, progress).map(|(r, s)| (r, s, false))
+    }
+}
+
+fn sppm_settings(scene: &Scene, args: &RenderArgs) -> crate::integrators::SppmSettings {
+    let mut settings = match &scene.integrator {
+        IntegratorSettings::Sppm(s) => s.clone(),
+        IntegratorSettings::Path(p) => crate::integrators::SppmSettings {
+            max_depth: p.max_depth,
+            ..Default::default()
+        },
+    };
+    if let Some(n) = args.iterations {
+        settings.iterations = n;
+    }
+    if args.quick {
+        settings.iterations = (settings.iterations / 16).max(1);
+    }
+    if let Some(n) = args.photons {
+        settings.photons_per_iteration = n.min(i64::MAX as u64) as i64;
+    }
+    if let Some(RadiusArg::World(r)) = args.radius {
+        settings.radius = r;
+    }
+    if let Some(n) = args.write_every {
+        settings.write_frequency = n;
+    }
+    if let Some(a) = args.adaptive_lights {
+        settings.adaptive_lights = a == OnOff::On;
+    }
+    settings
+}
+
+fn run_sppm(
+    scene: &Scene,
+    args: &RenderArgs,
+    opts: &RenderOptions,
+    stop: &AtomicBool,
+    progress: &Progress,
+) -> Result<(RenderReport, Settings), sppm::RenderError> {
+    let settings = sppm_settings(scene, args);
+    if args.verbose && !args.quiet {
+        eprintln!("  sppm: {settings:?}");
+    }
+    let show = |done: u32, total: u32, photons: u64, elapsed: std::time::Duration| {
+        progress.update(done, total, photons, elapsed)
+    };
+    let report = sppm::render(scene, &settings, opts, Some(stop), Some(&show))?;
+    let s = Settings::Sppm {
+        iterations: settings.iterations,
+        max_depth: settings.max_depth,
+        photons_per_iteration: report.photons_per_iteration,
+        initial_radius: report.initial_radius,
+        image_write_frequency: settings.write_frequency,
+        adaptive_lights: settings.adaptive_lights,
+    };
+    Ok((report, s))
+}
+
+fn run_path(
+    scene: &Scene,
+    args: &RenderArgs,
+    opts: &RenderOptions,
+    stop: &AtomicBool,
+) -> Result<(RenderReport, Settings), sppm::RenderError> {
+    let settings = match &scene.integrator {
+        IntegratorSettings::Path(p) => p.clone(),
+        IntegratorSettings::Sppm(s) => crate::integrators::path::PathSettings {
+            max_depth: s.max_depth,
+            ..Default::default()
+        },
+    };
+    let spp = args.spp.unwrap_or(scene.sampler.pixel_samples);
+    let sampler = crate::integrators::make_sampler(scene, spp);
+    let filter = crate::filters::FilterSampler::new(scene.filter.clone());
+    if args.verbose && !args.quiet {
+        eprintln!(
+            "  path: {settings:?}, {} samples per pixel",
+            sampler.samples_per_pixel()
+        );
+    }
+    let report =
+        crate::integrators::path::render(scene, &settings, &sampler, &filter, opts, Some(stop))?;
+    let s = Settings::Path {
+        samples_per_pixel: sampler.samples_per_pixel(),
+        max_depth: settings.max_depth,
+        rr_threshold: settings.rr_threshold,
+    };
+    Ok((report, s))
+}
+
+/// What is left to do after a render: summary, statistics file, convergence plot.
+struct Finished<'a> {
+    args: &'a RenderArgs,
+    report: &'a RenderReport,
+    settings: Settings,
+    path: bool,
+    outputs: &'a [PathBuf],
+    convergence: Option<&'a Convergence>,
+}
+
+impl Finished<'_> {
+    fn report(self, interrupted: bool) -> i32 {
+        let args = self.args;
+        let points = self.convergence.map(|c| c.points());
+        if !args.quiet {
+            summary::print_summary(self.report, self.outputs, self.path);
+            if let (Some(r), Some(p)) = (&args.reference, &points) {
+                summary::print_convergence(r, p);
+            }
+        }
+        if let Some(path) = &args.stats {
+            let mut stats = Stats::new(&args.scenes, self.report, self.settings, self.path);
+            stats.reference = args.reference.as_ref().map(|r| r.display().to_string());
+            stats.convergence = points.clone();
+            let json = stats.to_json();
+            if let Err(e) = crate::imageio::write_bytes_atomic(path, json.as_bytes()) {
+                eprintln!("error: cannot write the statistics file: {e}");
+                return EXIT_ERROR;
+            }
+        }
+        if let (Some(plot), Some(p)) = (&args.convergence_plot, &points) {
+            let label = self.outputs[0].display().to_string();
+            if let Err(e) = super::plot::write_plot(plot, &[(label, p.clone())]) {
+                eprintln!("error: cannot write the convergence plot: {e}");
+                return EXIT_ERROR;
+            }
+            if !args.quiet {
+                eprintln!("  wrote {}", plot.display());
+            }
+        }
+        if interrupted {
+            if !args.quiet {
+                eprintln!(
+                    "  interrupted: the image holds the {} iterations done",
+                    self.report.iterations
+                );
+            }
+            return EXIT_INTERRUPTED;
+        }
+        EXIT_OK
+    }
+}

@@ -1,0 +1,99 @@
+//! The end-of-render summary on stderr.
+
+use super::convergence::ConvergencePoint;
+use crate::integrators::sppm::{LightReport, RenderReport};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// One line per light (at most 16, then a count): photons shot, the share that reached a
+/// visible point, and the final selection probability.
+fn print_light_summary(lights: &[LightReport]) {
+    if lights.len() < 2 {
+        return;
+    }
+    eprintln!("  photons by light (shot, reaching visible points, final probability):");
+    for (i, l) in lights.iter().enumerate().take(16) {
+        let share = if l.shot > 0 {
+            100.0 * l.reached as f64 / l.shot as f64
+        } else {
+            0.0
+        };
+        eprintln!(
+            "    light {i}: {} shot, {share:.1}% reached, p = {:.4}",
+            l.shot, l.probability
+        );
+    }
+    if lights.len() > 16 {
+        eprintln!("    ... and {} more lights", lights.len() - 16);
+    }
+}
+
+fn secs(d: Duration) -> f64 {
+    d.as_secs_f64()
+}
+
+fn print_sppm(r: &RenderReport) {
+    let t = &r.times;
+    eprintln!(
+        "  {} iterations in {:.2} s: camera {:.2} s, grid {:.2} s, photons {:.2} s, update {:.2} s, write {:.2} s",
+        r.iterations,
+        secs(r.total),
+        secs(t.camera),
+        secs(t.grid),
+        secs(t.photons),
+        secs(t.update),
+        secs(t.write)
+    );
+    eprintln!(
+        "  {} photons traced ({:.2} M/s in the photon pass), {} visible points, {:.2} grid cells per visible point",
+        r.photons_emitted,
+        r.photons_emitted as f64 / secs(t.photons).max(1e-9) / 1e6,
+        r.visible_points,
+        r.cells_per_visible_point,
+    );
+    eprintln!(
+        "  {:.2} photon-to-visible-point checks per photon hit, {:.2} within the radius",
+        r.checks_per_lookup, r.deposits_per_lookup
+    );
+    eprintln!(
+        "  radius: initial {:.4e}, final min {:.4e}, median {:.4e}, max {:.4e}",
+        r.initial_radius, r.radius.min, r.radius.median, r.radius.max
+    );
+    print_light_summary(&r.lights);
+}
+
+/// The summary: times, photons, radii, lights (SPPM) or samples (path tracer), memory and
+/// the files written.
+pub fn print_summary(r: &RenderReport, outputs: &[PathBuf], path: bool) {
+    if path {
+        eprintln!(
+            "  path tracing: {} samples per pixel, {}x{} pixels in {:.2} s",
+            r.iterations,
+            r.width,
+            r.height,
+            secs(r.total)
+        );
+    } else {
+        print_sppm(r);
+    }
+    if let Some(m) = super::peak_memory_bytes() {
+        eprintln!("  peak memory {:.1} MiB", m as f64 / (1024.0 * 1024.0));
+    }
+    for o in outputs {
+        eprintln!("  wrote {}", o.display());
+    }
+}
+
+/// The final error against the `--reference` image.
+pub fn print_convergence(reference: &Path, points: &[ConvergencePoint]) {
+    if let Some(p) = points.last() {
+        eprintln!(
+            "  against {}: relMSE {:.6e}, MSE {:.6e} after {} iterations ({:.2} s)",
+            reference.display(),
+            p.rel_mse,
+            p.mse,
+            p.iteration,
+            p.seconds
+        );
+    }
+}
