@@ -378,7 +378,7 @@ pub fn read_image(path: &Path) -> Result<LoadedImage, ImageError> {
     })?;
     // Refuse unsupported extensions before reading what may be a large file.
     read_kind(ext).map_err(|m| with_path(&m))?;
-    let bytes = fs::read(path).map_err(|e| with_path(&e.to_string()))?;
+    let bytes = crate::fileio::read_regular_file(path).map_err(|e| with_path(&e.to_string()))?;
     decode_image(&bytes, ext).map_err(|e| with_path(&e.message))
 }
 

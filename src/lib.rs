@@ -14,6 +14,7 @@ pub mod bssrdf;
 pub mod camera;
 pub mod cli;
 pub mod diff;
+pub mod fileio;
 pub mod film;
 pub mod filters;
 pub mod geometry;

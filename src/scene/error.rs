@@ -118,7 +118,7 @@ impl fmt::Display for Warning {
 
 /// Read a text file into a [`SourceFile`].
 pub fn read_source(path: &Path) -> std::io::Result<Arc<SourceFile>> {
-    let bytes = std::fs::read(path)?;
+    let bytes = crate::fileio::read_regular_file(path)?;
     Ok(Arc::new(SourceFile {
         path: path.to_path_buf(),
         text: String::from_utf8_lossy(&bytes).into_owned(),

@@ -70,7 +70,7 @@ type Result<T> = std::result::Result<T, PlyError>;
 /// I/O failures and parse errors are reported as a [`PlyError`] whose message starts with
 /// the path.
 pub fn read_ply(path: &Path) -> Result<PlyMesh> {
-    let bytes = std::fs::read(path)
+    let bytes = crate::fileio::read_regular_file(path)
         .map_err(|e| PlyError::new(format!("{}: cannot read PLY file: {e}", path.display())))?;
     parse_ply(&bytes).map_err(|e| PlyError::new(format!("{}: {}", path.display(), e.message)))
 }

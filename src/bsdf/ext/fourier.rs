@@ -121,7 +121,7 @@ fn count(v: i32, what: &str) -> Result<usize, String> {
 /// Reads a pbrt-v3 `.bsdf` Fourier BSDF file.
 pub fn read_bsdf_file(path: &Path) -> Result<FourierTable, String> {
     let bytes =
-        std::fs::read(path).map_err(|e| format!("cannot read \"{}\": {e}", path.display()))?;
+        crate::fileio::read_regular_file(path).map_err(|e| format!("cannot read \"{}\": {e}", path.display()))?;
     parse_bsdf(&bytes).map_err(|e| format!("\"{}\": {e}", path.display()))
 }
 

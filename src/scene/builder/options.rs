@@ -233,7 +233,7 @@ impl Builder {
             .unwrap_or_else(|| d.loc.clone());
         let cdir = self.camera_dir.clone();
         let path = self.resolve(&cdir, &file);
-        let text = std::fs::read_to_string(&path).map_err(|e| {
+        let text = crate::fileio::read_regular_text(&path).map_err(|e| {
             err(
                 &floc,
                 format!(
