@@ -320,6 +320,7 @@ pub fn render(
     let mut pixels = vec![Rgb::BLACK; bounds.area()];
     let done_tiles = AtomicU32::new(0);
     let stopped = AtomicBool::new(false);
+    let non_finite = std::sync::atomic::AtomicU64::new(0);
     {
         let mut rest: &mut [Rgb] = &mut pixels;
         let mut chunks = Vec::with_capacity(layout.tiles.len());
@@ -377,8 +378,10 @@ pub fn render(
                             }
                             li(scene, settings, &lights, ray, &mut s, None)
                         };
+                        // The last guard: a non-finite sample is dropped and counted.
                         if !l.is_finite() {
-                            l = Rgb::BLACK;
+                            non_finite.fetch_add(1, Ordering::Relaxed);
+                            continue;
                         }
                         let y = l.luminance();
                         if y > max_lum {
@@ -424,6 +427,7 @@ pub fn render(
         report.writes += 1;
     }
     report.image = img;
+    report.non_finite_samples = non_finite.load(Ordering::Relaxed);
     report.total = start.elapsed();
     report.times.camera = report.total;
     Ok(report)

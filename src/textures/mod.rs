@@ -368,6 +368,14 @@ impl Textures {
         }
     }
 
+    /// The constant value of a spectrum texture, if it is one.
+    pub fn spectrum_constant(&self, id: u32) -> Option<Rgb> {
+        match self.spectra.get(id as usize)? {
+            Texture::Constant(v) => Some(*v),
+            _ => None,
+        }
+    }
+
     /// True when any texture needs screen-space derivatives (images and procedural ones).
     pub fn needs_differentials(&self) -> bool {
         fn varying<T>(t: &Texture<T>) -> bool {

@@ -45,6 +45,8 @@ pub struct TileOutput {
     pub bounds: Bounds3,
     /// the largest of those radii
     pub max_radius: f32,
+    /// camera paths whose light was not finite (dropped)
+    pub non_finite: u64,
 }
 
 impl Default for TileOutput {
@@ -53,6 +55,7 @@ impl Default for TileOutput {
             visible_points: 0,
             bounds: Bounds3::EMPTY,
             max_radius: 0.0,
+            non_finite: 0,
         }
     }
 }
@@ -64,6 +67,7 @@ impl TileOutput {
             visible_points: self.visible_points + o.visible_points,
             bounds: self.bounds.union(o.bounds),
             max_radius: self.max_radius.max(o.max_radius),
+            non_finite: self.non_finite + o.non_finite,
         }
     }
 }
@@ -225,8 +229,11 @@ pub fn trace_tile(
                 }
                 depth += 1;
             }
+            // The last guard: a non-finite sample is dropped and counted.
             if ld.is_finite() {
                 pixels[k].ld += ld;
+            } else {
+                out.non_finite += 1;
             }
         }
     }

@@ -231,6 +231,8 @@ pub struct RenderReport {
     /// per light (scene order): photons shot, photons that reached a visible point, and the
     /// final photon selection probability
     pub lights: Vec<LightReport>,
+    /// samples dropped because they were not finite (camera paths, pixels' photon sums)
+    pub non_finite_samples: u64,
 }
 
 /// How one light's photons fared over a render.
@@ -608,21 +610,31 @@ pub fn render(
         let t3 = Instant::now();
         report.times.photons += t3 - t2;
 
-        // 4.4 statistics update.
-        pixels
+        // 4.4 statistics update (a pixel whose photons summed to a non-finite value keeps
+        // its statistics: the sample is dropped and counted).
+        let dropped: u64 = pixels
             .par_iter_mut()
             .zip(vps.par_iter_mut())
             .zip(accum.par_iter_mut())
             .with_min_len(4096)
-            .for_each(|((px, vp), acc)| {
+            .map(|((px, vp), acc)| {
                 let (phi, m) = *acc;
+                let mut bad = 0;
                 if m > 0 {
-                    px.stats = update::update(px.stats, phi, m, vp.beta);
+                    let next = update::update(px.stats, phi, m, vp.beta);
+                    if next.tau.is_finite() {
+                        px.stats = next;
+                    } else {
+                        bad = 1;
+                    }
                 }
                 *acc = (Rgb::BLACK, 0);
                 vp.beta = Rgb::BLACK;
                 vp.lobe_count = 0;
-            });
+                bad
+            })
+            .sum();
+        report.non_finite_samples += dropped + tiles_out.non_finite;
         let t4 = Instant::now();
         report.times.update += t4 - t3;
         report.iterations = iter + 1;

@@ -105,6 +105,23 @@ impl Builder {
             }
             other => unreachable!("not a transform directive: {other:?}"),
         }
+        self.check_ctm(loc)
+    }
+
+    /// The current transform (both keyframes) must stay renderable: its entries and those of
+    /// its inverse finite and within ±1e30 (beyond that, single-precision points overflow).
+    fn check_ctm(&self, loc: &Loc) -> Result<(), SceneError> {
+        for t in &self.gs.ctm {
+            let ok = |m: &crate::geometry::Mat4| {
+                m.iter().flatten().all(|v| v.is_finite() && v.abs() <= 1e30)
+            };
+            if !ok(&t.m) || !ok(&t.m_inv) {
+                return Err(err(
+                    loc,
+                    "the transform is too large or too small to render (an entry of it or of its inverse exceeds 1e30)",
+                ));
+            }
+        }
         Ok(())
     }
 

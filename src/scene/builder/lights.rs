@@ -70,6 +70,7 @@ impl Builder {
         };
         if let Some(l) = light {
             self.lights.push(l);
+            self.light_locs.push(loc.clone());
             self.check_unused(ps, &format!("light \"{ty}\""));
         }
         Ok(())

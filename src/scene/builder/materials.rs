@@ -49,10 +49,91 @@ impl Builder {
             "" | "none" | "interface" => MaterialKind::Interface,
             other => self.unknown_material(other, mp, loc, dir)?,
         };
+        self.check_material_values(&kind, geom, mp, loc)?;
         let bump = self.float_tex_opt(geom, mp, "bumpmap")?.unwrap_or(NONE);
         mp.mark_used("type");
         self.materials.push(Material { kind, bump });
         Ok((self.materials.len() - 1) as u32)
+    }
+
+    /// Values that cannot be rendered: an index of refraction that is not positive is an
+    /// error (pbrt-v3 renders NaN); negative roughness and negative reflectances are warned
+    /// about and treated as 0 (as pbrt-v3 clamps them). Only constant parameters can be
+    /// checked here; textures are clamped where they are evaluated.
+    fn check_material_values(
+        &mut self,
+        kind: &MaterialKind,
+        geom: Option<&ParamSet>,
+        mp: &ParamSet,
+        loc: &Loc,
+    ) -> Result<(), SceneError> {
+        use MaterialKind as K;
+        let at = |names: &[&str]| -> Loc {
+            names
+                .iter()
+                .find_map(|n| geom.and_then(|g| g.loc_of(n)).or(mp.loc_of(n)))
+                .unwrap_or(loc)
+                .clone()
+        };
+        let etas: Vec<u32> = match kind {
+            K::Glass(m) => vec![m.eta],
+            K::Uber(m) => vec![m.eta],
+            K::Disney(m) => vec![m.v[1]],
+            K::Hair(m) => vec![m.eta],
+            _ => vec![],
+        };
+        for id in etas {
+            if let Some(v) = self.textures.float_constant(id) {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(err(
+                        &at(&["index", "eta"]),
+                        format!("the index of refraction must be positive, found {v}"),
+                    ));
+                }
+            }
+        }
+        let rough: Vec<(u32, &str)> = match kind {
+            K::Plastic(m) => vec![(m.roughness, "roughness")],
+            K::Glass(m) => vec![(m.urough, "uroughness"), (m.vrough, "vroughness")],
+            K::Metal(m) => vec![(m.urough, "uroughness"), (m.vrough, "vroughness")],
+            K::Uber(m) => vec![(m.urough, "uroughness"), (m.vrough, "vroughness")],
+            K::Substrate(m) => vec![(m.urough, "uroughness"), (m.vrough, "vroughness")],
+            K::Translucent(m) => vec![(m.roughness, "roughness")],
+            _ => vec![],
+        };
+        for (id, name) in rough {
+            if let Some(v) = self.textures.float_constant(id) {
+                if v < 0.0 {
+                    let l = at(&[name, "roughness"]);
+                    self.warn(&l, format!("negative roughness {v} is treated as 0"));
+                }
+            }
+        }
+        let spectra: Vec<(u32, &str)> = match kind {
+            K::Matte(m) => vec![(m.kd, "Kd")],
+            K::Plastic(m) => vec![(m.kd, "Kd"), (m.ks, "Ks")],
+            K::Mirror(m) => vec![(m.kr, "Kr")],
+            K::Glass(m) => vec![(m.kr, "Kr"), (m.kt, "Kt")],
+            K::Uber(m) => vec![(m.kd, "Kd"), (m.ks, "Ks"), (m.kr, "Kr"), (m.kt, "Kt")],
+            K::Substrate(m) => vec![(m.kd, "Kd"), (m.ks, "Ks")],
+            K::Translucent(m) => vec![
+                (m.kd, "Kd"),
+                (m.ks, "Ks"),
+                (m.reflect, "reflect"),
+                (m.transmit, "transmit"),
+            ],
+            K::Disney(m) => vec![(m.color, "color")],
+            _ => vec![],
+        };
+        for (id, name) in spectra {
+            if let Some(v) = self.textures.spectrum_constant(id) {
+                if v.to_array().iter().any(|c| *c < 0.0) {
+                    let l = at(&[name]);
+                    self.warn(&l, format!("negative values of \"{name}\" are treated as 0"));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// `matte`.

@@ -109,6 +109,8 @@ pub struct Builder {
     transform_times: (f32, f32),
     /// the camera's motion, when its transform is animated
     camera_motion: Option<AnimatedTransform>,
+    /// where each light of `lights` was declared (for errors about its power)
+    light_locs: Vec<Loc>,
     /// subsurface profile tables by (g, η) bits
     bssrdf_tables: HashMap<(u32, u32), Arc<crate::bssrdf::BssrdfTable>>,
 }
@@ -162,6 +164,7 @@ impl Builder {
             transform_times: (0.0, 1.0),
             camera_motion: None,
             bssrdf_tables: HashMap::new(),
+            light_locs: Vec::new(),
         }
     }
 

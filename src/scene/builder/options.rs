@@ -12,6 +12,9 @@ use crate::scene::{SamplerSettings, Scene};
 use crate::shapes::NONE;
 use std::path::PathBuf;
 
+/// The largest emitted power (any channel) a light may have.
+const MAX_LIGHT_POWER: f32 = 1e30;
+
 impl Builder {
     // ---- finishing ------------------------------------------------------------------
 
@@ -24,6 +27,7 @@ impl Builder {
         }
         self.finish_geometry();
         let infinite_lights = self.prepare_lights();
+        self.check_light_power()?;
         let film = self.film_settings()?;
         let camera = self.make_camera(&film)?;
         let sampler = self.sampler_settings()?;
@@ -63,6 +67,28 @@ impl Builder {
         }
         let prims = std::mem::take(&mut self.prims);
         self.geometry.finish(prims);
+    }
+
+    /// Every light's power must be finite and within what single-precision transport can
+    /// carry (photon weights are its power over a probability): else a located error.
+    fn check_light_power(&self) -> Result<(), SceneError> {
+        for (l, loc) in self.lights.iter().zip(&self.light_locs) {
+            let p = l.power().max_component();
+            if !(p.is_finite() && p <= MAX_LIGHT_POWER) {
+                let what = if l.is_infinite() {
+                    "its radiance (L or the map, times scale) over the scene's bounding sphere"
+                } else if matches!(l, crate::lights::Light::Area { .. }) {
+                    "its L times scale times the shape's area"
+                } else {
+                    "its intensity or radiance times scale"
+                };
+                return Err(err(
+                    loc,
+                    format!("the light's power is {p:e}, more than can be rendered (at most {MAX_LIGHT_POWER:e}): {what} is too large"),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Lights preprocessed with the scene's bounds; returns the indices of the infinite ones.
@@ -151,6 +177,18 @@ impl Builder {
             if h > 0.0 {
                 fov = 2.0 * h;
             }
+        }
+        if matches!(projection, Projection::Perspective) && !(fov > 0.0 && fov < 180.0) {
+            let l = ps
+                .loc_of("fov")
+                .or(ps.loc_of("halffov"))
+                .or(desc.as_ref().map(|d| &d.loc));
+            return Err(SceneError {
+                loc: l.cloned(),
+                message: format!(
+                    "camera \"perspective\": \"fov\" must lie strictly between 0 and 180 degrees, found {fov}"
+                ),
+            });
         }
         let lens = ps.float_or("lensradius", 0.0)?;
         let focal = ps.float_or("focaldistance", 1e6)?;

@@ -147,6 +147,15 @@ impl Builder {
         }
     }
 
+    /// Where the current area light was declared.
+    fn area_light_loc(&self) -> Loc {
+        self.gs
+            .area_light
+            .as_ref()
+            .map(|a| a.loc.clone())
+            .expect("an area light is set")
+    }
+
     fn add_mesh(&mut self, mesh: TriangleMesh, material: u32, emit: Option<(Rgb, bool)>) {
         let mesh_id = self.geometry.meshes.len() as u32;
         let n = mesh.len();
@@ -161,6 +170,7 @@ impl Builder {
                         two_sided,
                         area,
                     });
+                    self.light_locs.push(self.area_light_loc());
                     (self.lights.len() - 1) as u32
                 }
                 None => NONE,
@@ -437,6 +447,7 @@ impl Builder {
                     two_sided,
                     area,
                 });
+                self.light_locs.push(self.area_light_loc());
                 (self.lights.len() - 1) as u32
             }
             None => NONE,
