@@ -16,14 +16,20 @@ pub fn read_regular_file(path: &Path) -> io::Result<Vec<u8>> {
         } else {
             "not a regular file (a device, pipe or socket)"
         };
-        return Err(io::Error::new(io::ErrorKind::InvalidInput, format!("it is {what}")));
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("it is {what}"),
+        ));
     }
     let len = meta.len();
     let file = std::fs::File::open(path)?;
     let mut bytes = Vec::new();
-    bytes
-        .try_reserve_exact(len as usize)
-        .map_err(|_| io::Error::new(io::ErrorKind::OutOfMemory, format!("{len} bytes do not fit in memory")))?;
+    bytes.try_reserve_exact(len as usize).map_err(|_| {
+        io::Error::new(
+            io::ErrorKind::OutOfMemory,
+            format!("{len} bytes do not fit in memory"),
+        )
+    })?;
     // Read what the size says (a file that grows meanwhile is cut there).
     file.take(len).read_to_end(&mut bytes)?;
     Ok(bytes)

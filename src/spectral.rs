@@ -284,8 +284,8 @@ pub fn parse_spd(text: &str) -> Result<(Vec<f32>, Vec<f32>), String> {
 /// I/O failures and parse errors are returned as messages that include the
 /// path. Bytes that are not valid UTF-8 are reported as bad tokens.
 pub fn read_spd_file(path: &Path) -> Result<(Vec<f32>, Vec<f32>), String> {
-    let bytes =
-        crate::fileio::read_regular_file(path).map_err(|e| format!("{}: cannot read file: {e}", path.display()))?;
+    let bytes = crate::fileio::read_regular_file(path)
+        .map_err(|e| format!("{}: cannot read file: {e}", path.display()))?;
     let text = String::from_utf8_lossy(&bytes);
     parse_spd(&text).map_err(|e| format!("{}: {e}", path.display()))
 }

@@ -74,7 +74,7 @@ WorldEnd
         caustica::integrators::IntegratorSettings::Path(p) => p.clone(),
         _ => panic!("path expected"),
     };
-    let sampler = caustica::integrators::make_sampler(&s, 8);
+    let sampler = caustica::integrators::make_sampler(&s, 8, 0);
     let filter = caustica::filters::FilterSampler::new(s.filter.clone());
     let rep = caustica::integrators::path::render(
         &s,

@@ -541,7 +541,7 @@ fn mistyped_flags_get_a_suggestion_and_exit_2() {
     assert!(err.contains("'--iterations'"), "no suggestion: {err}");
     // Values are checked with meaningful messages, all usage errors.
     for (args, msg) in [
-        (vec!["--time-limit", "-1"], "non-negative"),
+        (vec!["--time-limit", "-1"], "from 0 to"),
         (vec!["--cropwindow", "0", "1.5", "0", "1"], "[0,1]"),
         (vec!["--display-server", "nowhere"], "HOST:PORT"),
         (vec!["--adaptive-lights", "maybe"], "on, off"),
@@ -874,4 +874,87 @@ fn diff_blocks_and_scale() {
     // |d| = 0.25 at scale 0.5: half intensity.
     let d = read(&dir.path("d.pfm"));
     assert!((d.pixels[0][0] - 0.5).abs() < 1e-6, "{:?}", d.pixels[0]);
+}
+
+/// Mean over pixels and channels, and the standard error of that mean estimated from a
+/// 4 x 4 grid of blocks (neighbouring pixels share photons, blocks hardly do).
+fn mean_and_block_error(d: &caustica::imageio::RgbImage) -> (f64, f64) {
+    let (w, h) = (d.width, d.height);
+    let mut blocks = [0.0f64; 16];
+    let mut counts = [0usize; 16];
+    for y in 0..h {
+        for x in 0..w {
+            let b = (y * 4 / h) * 4 + x * 4 / w;
+            blocks[b] += d.pixels[y * w + x].iter().map(|v| *v as f64).sum::<f64>() / 3.0;
+            counts[b] += 1;
+        }
+    }
+    let means: Vec<f64> = blocks
+        .iter()
+        .zip(counts)
+        .map(|(s, c)| s / c as f64)
+        .collect();
+    let m = means.iter().sum::<f64>() / 16.0;
+    let var = means.iter().map(|b| (b - m) * (b - m)).sum::<f64>() / 15.0;
+    (m, (var / 16.0).sqrt())
+}
+
+#[test]
+fn seeds_give_independent_noise_with_the_same_mean() {
+    let dir = TempDir::new("seed");
+    let scene = write_scene(&dir, 8, 48);
+    let render = |extra: &[&str], name: &str| {
+        let f = dir.path(name);
+        run_ok(
+            Command::new(exe())
+                .arg(&scene)
+                .args(["--quiet", "--outfile"])
+                .arg(&f)
+                .args(extra),
+        );
+        read(&f)
+    };
+    for integrator in ["sppm", "path"] {
+        let base = ["--integrator", integrator, "--spp", "16"];
+        let plain = render(&base, &format!("{integrator}-plain.pfm"));
+        let zero = render(
+            &[&base[..], &["--seed", "0"]].concat(),
+            &format!("{integrator}-0.pfm"),
+        );
+        assert!(
+            plain.pixels == zero.pixels,
+            "{integrator}: --seed 0 changed the image"
+        );
+        let a = render(
+            &[&base[..], &["--seed", "1"]].concat(),
+            &format!("{integrator}-1.pfm"),
+        );
+        let b = render(
+            &[&base[..], &["--seed", "2"]].concat(),
+            &format!("{integrator}-2.pfm"),
+        );
+        assert!(
+            a.pixels != b.pixels && a.pixels != plain.pixels,
+            "{integrator}: same noise"
+        );
+        // The difference of two independent renders has mean zero.
+        let diff = caustica::imageio::RgbImage {
+            width: a.width,
+            height: a.height,
+            pixels: a
+                .pixels
+                .iter()
+                .zip(&b.pixels)
+                .map(|(p, q)| [p[0] - q[0], p[1] - q[1], p[2] - q[2]])
+                .collect(),
+        };
+        let (d, se) = mean_and_block_error(&diff);
+        let (m, _) = mean_and_block_error(&a);
+        assert!(m > 0.0);
+        assert!(
+            d.abs() <= 4.0 * se + 1e-4 * m,
+            "{integrator}: means differ by {d} (standard error {se}, mean {m})"
+        );
+        eprintln!("{integrator}: mean {m:.5}, seed difference {d:.2e} ± {se:.2e}");
+    }
 }

@@ -80,7 +80,7 @@ fn moving(inner: &str) -> String {
 fn render(s: &Scene) -> Vec<f64> {
     let report = match &s.integrator {
         IntegratorSettings::Path(p) => {
-            let sampler = make_sampler(s, 256);
+            let sampler = make_sampler(s, 256, 0);
             let filter = FilterSampler::new(s.filter.clone());
             path::render(s, p, &sampler, &filter, &RenderOptions::default(), None).unwrap()
         }

@@ -17,7 +17,7 @@ fn render_path(s: &Scene, spp: u32) -> RenderReport {
         IntegratorSettings::Path(p) => p.clone(),
         _ => PathSettings::default(),
     };
-    let sampler = make_sampler(s, spp);
+    let sampler = make_sampler(s, spp, 0);
     let filter = FilterSampler::new(s.filter.clone());
     path::render(
         s,

@@ -42,7 +42,7 @@ fn mean_green(s: &Scene) -> (f64, f64) {
     let IntegratorSettings::Path(settings) = &s.integrator else {
         panic!("not the path tracer")
     };
-    let sampler = make_sampler(s, 1024);
+    let sampler = make_sampler(s, 1024, 0);
     let filter = FilterSampler::new(s.filter.clone());
     let rep = path::render(
         s,

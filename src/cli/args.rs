@@ -16,8 +16,9 @@ pbrt does. Values given here override the scene's.";
 
 const AFTER_HELP: &str = "\
 INTERRUPTING:
-    The first Ctrl-C (SIGINT or SIGTERM) finishes the running iteration, writes the image and
-    exits with status 130; a second one exits at once, leaving the last written image intact.
+    The first Ctrl-C (SIGINT or SIGTERM) abandons the running iteration, writes the image of the
+    iterations completed (if any) and exits with status 130; a second one exits at once,
+    leaving the last written image intact.
 
 EXIT STATUS:
     0 done, 1 scene or render error, 2 usage error, 130 interrupted";
@@ -112,9 +113,15 @@ pub struct RenderArgs {
     #[arg(long, value_name = "F", help_heading = "Output")]
     pub outfile: Option<PathBuf>,
 
-    /// Worker threads [default: one per core]
-    #[arg(long, value_name = "N", value_parser = positive::<usize>)]
+    /// Worker threads, 1 to 1024 [default: one per core]
+    #[arg(long, value_name = "N", value_parser = threads)]
     pub nthreads: Option<usize>,
+
+    /// Scramble the camera, photon and path-tracer samples with this seed, so that runs
+    /// with different seeds have independent noise (pbrt-v4's flag) [default: 0, the
+    /// unscrambled sequences]
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
 
     /// Divide the iteration count by 16 (at least 1), as pbrt's --quick
     #[arg(long)]
@@ -148,8 +155,9 @@ pub struct RenderArgs {
     #[arg(long, value_name = "N", value_parser = positive::<u32>, help_heading = "SPPM")]
     pub iterations: Option<u32>,
 
-    /// Photons per iteration [default: the scene's photonsperiteration, or one per pixel]
-    #[arg(long, value_name = "N", value_parser = positive::<u64>, help_heading = "SPPM")]
+    /// Photons per iteration, 1 to 4294967295 [default: the scene's photonsperiteration, or
+    /// one per pixel]
+    #[arg(long, value_name = "N", value_parser = photons, help_heading = "SPPM")]
     pub photons: Option<u64>,
 
     /// Initial gather radius in world units, or 'auto': measure, at the first iteration's
@@ -164,8 +172,9 @@ pub struct RenderArgs {
     #[arg(long, value_name = "N", value_parser = positive::<u32>, help_heading = "Output")]
     pub write_every: Option<u32>,
 
-    /// Stop after the iteration during which this much time has passed and write the image of
-    /// the iterations done [default: no limit]
+    /// Stop when this much time has passed: the running iteration is abandoned and the image
+    /// of the iterations completed is written (none completed: no image, exit 1) [default: no
+    /// limit]
     #[arg(long, value_name = "SECONDS", value_parser = seconds, allow_negative_numbers = true)]
     pub time_limit: Option<Duration>,
 
@@ -318,10 +327,35 @@ fn radius(s: &str) -> Result<RadiusArg, String> {
     }
 }
 
+/// The largest `--time-limit`: about 31 million years (anything longer is no limit).
+const MAX_SECONDS: f64 = 1e15;
+
 fn seconds(s: &str) -> Result<Duration, String> {
     match s.parse::<f64>() {
-        Ok(t) if t >= 0.0 && t.is_finite() && t < 1e15 => Ok(Duration::from_secs_f64(t)),
-        _ => Err("expected a non-negative number of seconds".into()),
+        Ok(t) if (0.0..MAX_SECONDS).contains(&t) => Ok(Duration::from_secs_f64(t)),
+        _ => Err(format!(
+            "expected a number of seconds from 0 to {MAX_SECONDS:e}"
+        )),
+    }
+}
+
+/// The most worker threads (beyond this the thread stacks alone exhaust memory).
+pub const MAX_THREADS: usize = 1024;
+
+fn threads(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=MAX_THREADS).contains(&n) => Ok(n),
+        _ => Err(format!("expected a whole number from 1 to {MAX_THREADS}")),
+    }
+}
+
+fn photons(s: &str) -> Result<u64, String> {
+    let max = crate::integrators::sppm::MAX_PHOTONS_PER_ITERATION;
+    match s.parse::<u64>() {
+        Ok(n) if (1..=max).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "expected a whole number from 1 to {max} (the photons one iteration can count)"
+        )),
     }
 }
 
@@ -379,7 +413,11 @@ mod tests {
         assert_eq!(positive::<u32>("3"), Ok(3));
         assert_eq!(radius("auto"), Ok(RadiusArg::Auto));
         assert!(radius("-1").is_err() && radius("inf").is_err());
-        assert!(seconds("-1").is_err() && seconds("nan").is_err());
+        assert!(seconds("-1").is_err() && seconds("nan").is_err() && seconds("1e20").is_err());
+        assert!(threads("0").is_err() && threads("100000").is_err());
+        assert_eq!(threads("1024"), Ok(1024));
+        assert!(photons("4294967296").is_err() && photons("0").is_err());
+        assert_eq!(photons("4294967295"), Ok(4294967295));
         assert!(host_port("localhost:14158").is_ok() && host_port("14158").is_err());
         assert!(png_path("a.PNG").is_ok() && png_path("a.jpg").is_err());
     }

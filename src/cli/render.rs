@@ -114,17 +114,66 @@ fn prepare(args: &RenderArgs) -> Result<(Scene, Vec<PathBuf>), String> {
     let outputs = outputs(args, &scene);
     for o in &outputs {
         crate::imageio::format_for_path(o).map_err(|e| format!("error: {}", e.message))?;
+        check_writable(o, "the image")?;
+    }
+    if let Some(s) = &args.stats {
+        check_writable(s, "--stats")?;
+    }
+    if let Some(p) = &args.convergence_plot {
+        check_writable(p, "--convergence-plot")?;
     }
     Ok((scene, outputs))
+}
+
+/// Checks before rendering that `path` can be written (its directory exists and takes a
+/// new file, and it is not a directory itself), so that a render never ends with only
+/// some of its outputs written.
+pub fn check_writable(path: &Path, what: &str) -> Result<(), String> {
+    let fail = |why: String| {
+        Err(format!(
+            "error: {what}: cannot write {}: {why}",
+            path.display()
+        ))
+    };
+    if path.is_dir() {
+        return fail("it is a directory".into());
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return fail(format!("the directory {} does not exist", dir.display()));
+    }
+    let probe = dir.join(format!(".caustica-probe-{}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => fail(format!(
+            "the directory {} takes no new file ({e})",
+            dir.display()
+        )),
+    }
 }
 
 /// Renders as the command line says; returns the exit status.
 pub fn run(args: &RenderArgs) -> i32 {
     if let Some(n) = args.nthreads {
-        // Only fails if a pool exists already (not the case in the binary).
-        let _ = rayon::ThreadPoolBuilder::new()
+        // Fails if the threads cannot be started (or a pool exists already, which is not
+        // the case in the binary): an error, not a panic.
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
-            .build_global();
+            .build_global()
+        {
+            eprintln!("error: cannot start {n} worker threads: {e}");
+            return EXIT_ERROR;
+        }
     }
     let stop = install_signal_handlers();
     let progress = Arc::new(Progress::new(args.quiet));
@@ -230,6 +279,7 @@ fn sppm_settings(scene: &Scene, args: &RenderArgs) -> crate::integrators::SppmSe
     if let Some(a) = args.adaptive_lights {
         settings.adaptive_lights = a == OnOff::On;
     }
+    settings.seed = args.seed.unwrap_or(0);
     settings
 }
 
@@ -273,7 +323,7 @@ fn run_path(
         },
     };
     let spp = args.spp.unwrap_or(scene.sampler.pixel_samples);
-    let sampler = crate::integrators::make_sampler(scene, spp);
+    let sampler = crate::integrators::make_sampler(scene, spp, args.seed.unwrap_or(0));
     let filter = crate::filters::FilterSampler::new(scene.filter.clone());
     if args.verbose && !args.quiet {
         eprintln!(
@@ -311,8 +361,17 @@ impl Finished<'_> {
                 summary::print_convergence(r, p);
             }
         }
+        if self.report.writes == 0 && !self.outputs.is_empty() {
+            // Stopped before the first iteration completed: no image, and no other output.
+            if interrupted {
+                return EXIT_INTERRUPTED;
+            }
+            eprintln!("error: the time limit passed before the first iteration completed");
+            return EXIT_ERROR;
+        }
         if let Some(path) = &args.stats {
             let mut stats = Stats::new(&args.scenes, self.report, self.settings, self.path);
+            stats.seed = args.seed.unwrap_or(0);
             stats.reference = args.reference.as_ref().map(|r| r.display().to_string());
             stats.convergence = points.clone();
             let json = stats.to_json();

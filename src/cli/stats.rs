@@ -96,6 +96,10 @@ pub struct Stats {
     pub iterations_completed: u32,
     /// time limit or interrupt
     pub stopped_early: bool,
+    /// samples dropped because they were NaN or infinite
+    pub non_finite_samples: u64,
+    /// the seed of the samples (`--seed`)
+    pub seed: u64,
     /// per-pass times
     pub times: Times,
     /// photons traced (0 for the path tracer)
@@ -140,6 +144,8 @@ impl Stats {
             settings,
             iterations_completed: r.iterations,
             stopped_early: r.stopped_early,
+            non_finite_samples: r.non_finite_samples,
+            seed: 0,
             times: Times {
                 total: secs(r.total),
                 camera_pass: secs(t.camera),

@@ -79,6 +79,16 @@ pub fn print_summary(r: &RenderReport, outputs: &[PathBuf], path: bool) {
     if let Some(m) = super::peak_memory_bytes() {
         eprintln!("  peak memory {:.1} MiB", m as f64 / (1024.0 * 1024.0));
     }
+    if r.non_finite_samples > 0 {
+        eprintln!(
+            "  {} non-finite samples (NaN or infinite) were dropped",
+            r.non_finite_samples
+        );
+    }
+    if r.writes == 0 {
+        eprintln!("  no image written: the render stopped before its first iteration completed");
+        return;
+    }
     for o in outputs {
         eprintln!("  wrote {}", o.display());
     }

@@ -26,6 +26,10 @@ pub struct SppmSettings {
     /// default; `uniform` as pbrt-v3's SPPM; `power`): how direct lighting at visible points
     /// chooses its light
     pub light_strategy: path::LightStrategy,
+    /// `--seed` (0): scrambles the camera samples' Halton digits and shifts the photons'
+    /// Halton points, so that runs with different seeds have independent noise; 0 is the
+    /// unscrambled sequences of pbrt-v3
+    pub seed: u64,
 }
 
 impl Default for SppmSettings {
@@ -38,6 +42,7 @@ impl Default for SppmSettings {
             radius: 1.0,
             adaptive_lights: true,
             light_strategy: path::LightStrategy::Bvh,
+            seed: 0,
         }
     }
 }
@@ -53,14 +58,18 @@ pub enum IntegratorSettings {
 
 /// The path tracer's sampler for the scene's `Sampler` directive with `spp` samples per pixel.
 /// Types without an implementation of their own map to the nearest one (the builder warns).
-pub fn make_sampler(scene: &crate::scene::Scene, spp: u32) -> crate::sampling::samplers::Sampler {
+/// `seed` selects independent noise (0: the default sequences).
+pub fn make_sampler(
+    scene: &crate::scene::Scene,
+    spp: u32,
+    seed: u64,
+) -> crate::sampling::samplers::Sampler {
     use crate::sampling::samplers::*;
     let s = &scene.sampler;
     let res = [
         scene.film.resolution[0] as i32,
         scene.film.resolution[1] as i32,
     ];
-    let seed = 0u64;
     match s.name.as_str() {
         "random" => IndependentSampler::new(spp, seed).into(),
         "stratified" => {

@@ -317,7 +317,20 @@ pub fn render(
     let spp = sampler.samples_per_pixel();
     let diff_scale = 1.0 / (spp.max(1) as f32).sqrt();
     let max_lum = scene.film.max_sample_luminance;
-    let mut pixels = vec![Rgb::BLACK; bounds.area()];
+    let what = format!(
+        "the path tracer's image of the film's {} x {} pixels (\"xresolution\", \"yresolution\", \"cropwindow\")",
+        bounds.width(),
+        bounds.height()
+    );
+    // Twice: the tiles' pixels, then the row-major image.
+    crate::memory::check(
+        bounds.area() as u128,
+        2 * std::mem::size_of::<Rgb>() as u128,
+        &what,
+    )
+    .map_err(RenderError::Scene)?;
+    let mut pixels =
+        crate::memory::try_filled(bounds.area(), Rgb::BLACK, &what).map_err(RenderError::Scene)?;
     let done_tiles = AtomicU32::new(0);
     let stopped = AtomicBool::new(false);
     let non_finite = std::sync::atomic::AtomicU64::new(0);

@@ -27,7 +27,7 @@ use super::lowdiscrepancy::{
 /// 64-bit finaliser of SplitMix64 (Stafford's "Mix13" variant of the MurmurHash3 finaliser): a
 /// bijection of `u64` with good avalanche.
 #[inline(always)]
-fn mix64(mut z: u64) -> u64 {
+pub fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)

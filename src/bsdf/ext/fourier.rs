@@ -120,8 +120,8 @@ fn count(v: i32, what: &str) -> Result<usize, String> {
 
 /// Reads a pbrt-v3 `.bsdf` Fourier BSDF file.
 pub fn read_bsdf_file(path: &Path) -> Result<FourierTable, String> {
-    let bytes =
-        crate::fileio::read_regular_file(path).map_err(|e| format!("cannot read \"{}\": {e}", path.display()))?;
+    let bytes = crate::fileio::read_regular_file(path)
+        .map_err(|e| format!("cannot read \"{}\": {e}", path.display()))?;
     parse_bsdf(&bytes).map_err(|e| format!("\"{}\": {e}", path.display()))
 }
 

@@ -72,7 +72,9 @@ impl TileOutput {
     }
 }
 
-/// Trace one iteration's camera paths for one tile.
+/// Trace one iteration's camera paths for one tile. Nothing but `vps` and `scratch` is
+/// written: each pixel's emitted and direct light goes into its visible point's `ld`, which
+/// the statistics update adds to the pixel (so an iteration that is abandoned leaves no trace).
 #[allow(clippy::too_many_arguments)]
 pub fn trace_tile(
     ctx: &SppmContext<'_>,
@@ -81,7 +83,7 @@ pub fn trace_tile(
     tile_index: u32,
     sampler: &mut HaltonSampler,
     scratch: &mut TileScratch,
-    pixels: &mut [PixelState],
+    pixels: &[PixelState],
     vps: &mut [VisiblePoint],
 ) -> TileOutput {
     let _flush = crate::integrators::fpenv::FlushDenormals::new();
@@ -192,6 +194,7 @@ pub fn trace_tile(
                         lobe_count: bsdf.lobes().len() as u32,
                         tile: tile_index,
                         footprint: spread_offset + spread_angle * path_len,
+                        ld: Rgb::BLACK,
                     };
                     let r = pixels[k].stats.radius;
                     if !beta.is_black() {
@@ -231,7 +234,7 @@ pub fn trace_tile(
             }
             // The last guard: a non-finite sample is dropped and counted.
             if ld.is_finite() {
-                pixels[k].ld += ld;
+                vps[k].ld = ld;
             } else {
                 out.non_finite += 1;
             }

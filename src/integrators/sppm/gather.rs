@@ -309,6 +309,7 @@ mod tests {
                     lobe_count: 1,
                     tile: (i % 2) as u32,
                     footprint: 0.0,
+                    ld: Rgb::BLACK,
                 };
                 (vp, 0.02 + 0.06 * rng.uniform())
             })

@@ -95,6 +95,20 @@ pub fn deposit_atomic(
     true
 }
 
+/// A Halton value under `--seed`: a Cranley–Patterson rotation of dimension `dim` by an
+/// offset hashed from (seed, dim). Each photon's point stays uniformly distributed and the
+/// sequence keeps its discrepancy, so estimates stay unbiased and as converged; different
+/// seeds give independent offsets.
+#[inline]
+pub fn seeded(u: f32, seed: u64, dim: usize) -> f32 {
+    let h =
+        crate::sampling::samplers::mix64(seed ^ (dim as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    let shift = (h >> 40) as f32 * (1.0 / (1u64 << 24) as f32);
+    let v = u + shift;
+    let v = if v >= 1.0 { v - 1.0 } else { v };
+    v.min(crate::sampling::ONE_MINUS_EPSILON)
+}
+
 /// Trace photon `k` of `iteration`; `on_hit(p, wi, β)` is called at every hit from the
 /// second on (where the photon is deposited) and says whether a visible point can see it
 /// there, which `tally` records for the photon's light.
@@ -109,7 +123,15 @@ pub fn trace_photon(
 ) {
     let scene = ctx.scene;
     let h = iteration as u64 * ctx.photons_per_iteration + k;
-    let ri = |dim: usize| radical_inverse(dim, h);
+    let seed = ctx.settings.seed;
+    let ri = |dim: usize| {
+        let u = radical_inverse(dim, h);
+        if seed == 0 {
+            u
+        } else {
+            seeded(u, seed, dim)
+        }
+    };
     let (light_idx, light_pmf, _) = ctx.light_distr.sample_discrete(ri(0));
     if light_pmf == 0.0 {
         return;

@@ -127,9 +127,18 @@ impl Builder {
         };
         for (id, name) in spectra {
             if let Some(v) = self.textures.spectrum_constant(id) {
+                if v.to_array().iter().any(|c| !(c.abs() <= 1e30)) {
+                    return Err(err(
+                        &at(&[name]),
+                        format!("\"{name}\" is [{:e} {:e} {:e}]: values beyond ±1e30 cannot be rendered (single-precision transport overflows)", v.r, v.g, v.b),
+                    ));
+                }
                 if v.to_array().iter().any(|c| *c < 0.0) {
                     let l = at(&[name]);
-                    self.warn(&l, format!("negative values of \"{name}\" are treated as 0"));
+                    self.warn(
+                        &l,
+                        format!("negative values of \"{name}\" are treated as 0"),
+                    );
                 }
             }
         }

@@ -393,6 +393,14 @@ impl Builder {
         let iloc = iloc.clone();
         let idx = check_indices(idx, p.len(), &iloc)?;
         let levels = levels.clamp(0, 8) as u32;
+        // Each level quadruples the triangles; a mesh triangle with its vertex costs about
+        // 100 bytes in the scene and the BVH.
+        let tris = (idx.len() / 3) as u128 * 4u128.pow(levels);
+        let what = format!(
+            "loopsubdiv with {} triangles at {levels} levels (\"nlevels\")",
+            idx.len() / 3
+        );
+        crate::memory::check(tris, 100, &what).map_err(|e| err(loc, e))?;
         let m = loopsubdiv::loop_subdivide(levels, &idx, &p)
             .map_err(|e| err(&iloc, format!("loop subdivision failed: {e}")))?;
         let emit = self.area_light_params(loc, dir)?;

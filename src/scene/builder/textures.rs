@@ -12,6 +12,10 @@ use std::path::Path;
 use std::rc::Rc;
 use std::sync::Arc;
 
+/// The largest magnitude of an image texture's value that is rendered as is (beyond it,
+/// single-precision transport overflows after a bounce or two).
+const MAX_TEXEL: f32 = 1e30;
+
 impl Builder {
     // ---- textures -------------------------------------------------------------------
 
@@ -467,6 +471,7 @@ impl Builder {
             ));
         }
         let img = crate::imageio::read_image(&path).map_err(|e| err(&floc, e.message))?;
+        let mut out_of_range = 0usize;
         let pixels: Vec<[f32; 3]> = img
             .image
             .pixels
@@ -477,9 +482,28 @@ impl Builder {
                 } else {
                     *p
                 };
-                c.map(|v| v * scale)
+                c.map(|v| {
+                    let v = v * scale;
+                    if v.is_nan() || v.abs() > MAX_TEXEL {
+                        out_of_range += 1;
+                    }
+                    if v.is_nan() {
+                        0.0
+                    } else {
+                        v.clamp(-MAX_TEXEL, MAX_TEXEL)
+                    }
+                })
             })
             .collect();
+        if out_of_range > 0 {
+            self.warn(
+                &floc,
+                format!(
+                    "image texture '{}': {out_of_range} values (times \"scale\") are NaN or beyond ±{MAX_TEXEL:e}; they are brought into that range (NaN to 0)",
+                    path.display()
+                ),
+            );
+        }
         let filter = if trilinear {
             FilterMode::Trilinear
         } else {

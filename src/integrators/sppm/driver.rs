@@ -1,0 +1,541 @@
+//! The state of an SPPM render and its passes, one method per step of §4.
+//!
+//! [`Sppm::iterate`] runs one iteration: the camera pass (§4.1), the grid (§4.2), the photon
+//! pass (§4.3) and the statistics update (§4.4). An iteration changes the persistent state
+//! (the pixels' statistics and direct light, the photons' light choice) only in its last
+//! step, so one that is abandoned half way (Ctrl-C, the time limit) leaves the state exactly
+//! as the iterations before left it.
+
+use super::camera_pass::{self, TileOutput, TileScratch};
+use super::gather::{self, CoveredCells, PhotonBins};
+use super::grid::{GridShape, VisiblePointGrid};
+use super::photon_lights::{LightTally, PhotonLights};
+use super::photon_pass::{self, PhotonStats};
+use super::update::{self, PixelStats};
+use super::{
+    form_image, split_tiles, DepositMode, LightReport, PixelAtomics, PixelState, RadiusStats,
+    RenderError, RenderOptions, RenderReport, SppmContext, TiledPixels, VisiblePoint,
+    AUTO_RADIUS_PIXELS, GATHER_BATCH, PHOTON_CHUNK,
+};
+use crate::bsdf::Lobe;
+use crate::integrators::{fpenv, SppmSettings};
+use crate::memory;
+use crate::sampling::samplers::HaltonSampler;
+use crate::sampling::Distribution1D;
+use crate::scene::Scene;
+use crate::spectrum::Rgb;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// When to abandon the running iteration: the stop flag (Ctrl-C) or the time limit. It is
+/// polled once per tile of the camera pass and per chunk of photons (a clock read and an
+/// atomic load per 8192 photons: no measurable cost).
+pub struct Abort<'a> {
+    /// set by the signal handler
+    pub stop: Option<&'a AtomicBool>,
+    /// the end of the time limit
+    pub deadline: Option<Instant>,
+}
+
+impl Abort<'_> {
+    /// Whether to stop now.
+    #[inline]
+    pub fn now(&self) -> bool {
+        self.stop.is_some_and(|s| s.load(Ordering::Relaxed))
+            || self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
+}
+
+/// An SPPM render in progress.
+pub struct Sppm<'a> {
+    ctx: SppmContext<'a>,
+    opts: &'a RenderOptions,
+    layout: TiledPixels,
+    /// persistent per-pixel state (tile order)
+    pixels: Vec<PixelState>,
+    /// this iteration's visible points
+    vps: Vec<VisiblePoint>,
+    /// photon sums of the atomic deposit mode
+    atomics: Vec<PixelAtomics>,
+    /// this iteration's (Φ, M) per pixel
+    accum: Vec<(Rgb, u32)>,
+    bins: PhotonBins,
+    scratch: Vec<TileScratch>,
+    base_sampler: HaltonSampler,
+    photon_lights: PhotonLights,
+    covered: CoveredCells,
+    totals: PhotonStats,
+    /// what the render did so far
+    pub report: RenderReport,
+    /// when the render started
+    pub start: Instant,
+}
+
+/// Bytes of state per pixel, for the memory check.
+fn bytes_per_pixel(deposit: DepositMode) -> usize {
+    let base = std::mem::size_of::<PixelState>()
+        + std::mem::size_of::<VisiblePoint>()
+        + std::mem::size_of::<(Rgb, u32)>()
+        // the radii, the image and the grid's entries
+        + 4 + std::mem::size_of::<Rgb>() + 16;
+    match deposit {
+        DepositMode::Atomic => base + std::mem::size_of::<PixelAtomics>(),
+        DepositMode::Gather => base,
+    }
+}
+
+impl<'a> Sppm<'a> {
+    /// The state before the first iteration; an error if the film's state cannot be
+    /// allocated.
+    pub fn new(
+        scene: &'a Scene,
+        settings: &'a SppmSettings,
+        opts: &'a RenderOptions,
+    ) -> Result<Sppm<'a>, RenderError> {
+        let bounds = scene.film.pixel_bounds();
+        let n = bounds.area();
+        let what = format!(
+            "SPPM's state for the film's {} x {} pixels (\"xresolution\", \"yresolution\", \"cropwindow\")",
+            bounds.width(),
+            bounds.height()
+        );
+        memory::check(n as u128, bytes_per_pixel(opts.deposit) as u128, &what)
+            .map_err(RenderError::Scene)?;
+        let fail = |e: String| RenderError::Scene(e);
+        let stats = PixelStats {
+            radius: settings.radius,
+            n: 0.0,
+            tau: Rgb::BLACK,
+        };
+        let pixels = memory::try_filled(
+            n,
+            PixelState {
+                ld: Rgb::BLACK,
+                stats,
+            },
+            &what,
+        )
+        .map_err(fail)?;
+        let vps = memory::try_filled(n, VisiblePoint::default(), &what).map_err(fail)?;
+        let atomics = match opts.deposit {
+            DepositMode::Atomic => {
+                memory::try_with(n, &what, |_| PixelAtomics::default()).map_err(fail)?
+            }
+            DepositMode::Gather => Vec::new(),
+        };
+        let accum = memory::try_filled(n, (Rgb::BLACK, 0), &what).map_err(fail)?;
+        let layout = TiledPixels::new(bounds);
+        let photons_per_iteration = if settings.photons_per_iteration > 0 {
+            settings.photons_per_iteration as u64
+        } else {
+            n as u64
+        };
+        let res = [
+            scene.film.resolution[0] as i32,
+            scene.film.resolution[1] as i32,
+        ];
+        Ok(Sppm {
+            ctx: SppmContext {
+                scene,
+                settings,
+                light_distr: Distribution1D::new(&[1.0]),
+                direct_lights: settings.light_strategy.build(scene),
+                photons_per_iteration,
+                grid: VisiblePointGrid::default(),
+                diff_scale: 1.0 / (settings.iterations.max(1) as f32).sqrt(),
+            },
+            opts,
+            scratch: vec![TileScratch::default(); layout.tiles.len()],
+            layout,
+            pixels,
+            vps,
+            atomics,
+            accum,
+            bins: PhotonBins::default(),
+            base_sampler: HaltonSampler::new(settings.iterations, res, settings.seed),
+            photon_lights: PhotonLights::new(&scene.lights, settings.adaptive_lights),
+            covered: CoveredCells::default(),
+            totals: PhotonStats::default(),
+            report: RenderReport {
+                photons_per_iteration,
+                initial_radius: settings.radius,
+                ..Default::default()
+            },
+            start: Instant::now(),
+        })
+    }
+
+    /// Runs iteration `iter` (0-based); false if it was abandoned (then nothing changed).
+    pub fn iterate(&mut self, iter: u32, abort: &Abort<'_>) -> bool {
+        let t0 = Instant::now();
+        let Some(tiles) = self.camera_pass(iter, abort) else {
+            return false;
+        };
+        let t1 = Instant::now();
+        self.report.times.camera += t1 - t0;
+        if iter == 0 && self.opts.auto_radius {
+            self.choose_auto_radius();
+        }
+        self.ctx.light_distr = self.photon_lights.distribution().clone();
+        let radii: Vec<f32> = self.pixels.iter().map(|p| p.stats.radius).collect();
+        let photons = match self.opts.deposit {
+            DepositMode::Atomic => self.photon_pass_atomic(iter, &radii, t1, abort),
+            DepositMode::Gather => {
+                // The camera pass measured the bounds, unless the radius changed since.
+                let shape = if iter == 0 && self.opts.auto_radius {
+                    let vps = &self.vps;
+                    GridShape::new(vps.len(), &|i: usize| {
+                        (!vps[i].beta.is_black()).then(|| (vps[i].p, radii[i]))
+                    })
+                } else {
+                    GridShape::from_bounds(self.vps.len(), tiles.bounds, tiles.max_radius)
+                };
+                self.report.times.grid += t1.elapsed();
+                self.photon_pass_gather(iter, shape, &radii, abort)
+            }
+        };
+        let Some((stats, tally)) = photons else {
+            return false;
+        };
+        let t3 = Instant::now();
+        self.totals = self.totals.merge(stats);
+        self.photon_lights.update(&tally);
+        self.report.photons_emitted += self.ctx.photons_per_iteration;
+        self.update(tiles);
+        self.report.times.update += t3.elapsed();
+        self.report.iterations = iter + 1;
+        true
+    }
+
+    /// §4.1, parallel over tiles; `None` if abandoned.
+    fn camera_pass(&mut self, iter: u32, abort: &Abort<'_>) -> Option<TileOutput> {
+        let tiles = &self.layout.tiles;
+        let vp = split_tiles(&mut self.vps, tiles);
+        let pixels = &self.pixels;
+        let ctx = &self.ctx;
+        let base = &self.base_sampler;
+        let out = tiles
+            .par_iter()
+            .zip(self.scratch.par_iter_mut())
+            .zip(vp.into_par_iter())
+            .enumerate()
+            .map(|(ti, ((tile, sc), v))| {
+                if abort.now() {
+                    return None;
+                }
+                let mut sampler = base.clone();
+                let p = &pixels[tile.start..tile.start + tile.w * tile.h];
+                Some(camera_pass::trace_tile(
+                    ctx,
+                    iter,
+                    tile,
+                    ti as u32,
+                    &mut sampler,
+                    sc,
+                    p,
+                    v,
+                ))
+            })
+            .reduce(|| Some(TileOutput::default()), |a, b| Some(a?.merge(b?)))?;
+        self.report.visible_points = out.visible_points;
+        Some(out)
+    }
+
+    /// `--radius auto`: every pixel starts at [`AUTO_RADIUS_PIXELS`] times the median
+    /// footprint of the first iteration's visible points.
+    fn choose_auto_radius(&mut self) {
+        let mut fp: Vec<f32> = self
+            .vps
+            .iter()
+            .filter(|v| !v.beta.is_black() && v.footprint > 0.0 && v.footprint.is_finite())
+            .map(|v| v.footprint)
+            .collect();
+        if fp.is_empty() {
+            return;
+        }
+        let mid = fp.len() / 2;
+        let (_, m, _) = fp.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+        let r0 = AUTO_RADIUS_PIXELS * *m;
+        for p in self.pixels.iter_mut() {
+            p.stats.radius = r0;
+        }
+        self.report.initial_radius = r0;
+    }
+}
+
+/// The tiles' lobe pools.
+fn lobes(scratch: &[TileScratch]) -> Vec<&[Lobe]> {
+    scratch.iter().map(|s| s.lobes.as_slice()).collect()
+}
+
+impl<'a> Sppm<'a> {
+    /// §4.2 and §4.3 as the reference design: a grid of visible points, atomic adds.
+    fn photon_pass_atomic(
+        &mut self,
+        iter: u32,
+        radii: &[f32],
+        t1: Instant,
+        abort: &Abort<'_>,
+    ) -> Option<(PhotonStats, LightTally)> {
+        let vps = &self.vps;
+        self.ctx.grid.build(vps.len(), |i: usize| {
+            (!vps[i].beta.is_black()).then(|| (vps[i].p, radii[i]))
+        });
+        self.report.times.grid += t1.elapsed();
+        if self.report.visible_points > 0 {
+            self.report.cells_per_visible_point =
+                self.ctx.grid.entry_count() as f64 / self.report.visible_points as f64;
+        }
+        let n_lights = self.ctx.scene.lights.len();
+        let t2 = Instant::now();
+        let lobes = lobes(&self.scratch);
+        let (ctx, atomics, ppi) = (&self.ctx, &self.atomics, self.ctx.photons_per_iteration);
+        let mut total = (PhotonStats::default(), LightTally::new(n_lights));
+        if ctx.grid.entry_count() > 0 {
+            let chunks: Vec<Option<(PhotonStats, LightTally)>> = (0..ppi
+                .div_ceil(PHOTON_CHUNK as u64))
+                .into_par_iter()
+                .map(|c| {
+                    if abort.now() {
+                        return None;
+                    }
+                    let _flush = fpenv::FlushDenormals::new();
+                    let mut s = PhotonStats::default();
+                    let mut tally = LightTally::new(n_lights);
+                    let lo = c * PHOTON_CHUNK as u64;
+                    for k in lo..(lo + PHOTON_CHUNK as u64).min(ppi) {
+                        photon_pass::trace_photon(
+                            ctx,
+                            iter,
+                            k,
+                            &mut s,
+                            &mut tally,
+                            |p, wi, b, s| {
+                                photon_pass::deposit_atomic(ctx, p, wi, b, vps, &lobes, atomics, s)
+                            },
+                        );
+                    }
+                    Some((s, tally))
+                })
+                .collect();
+            for c in chunks {
+                let Some((s, t)) = c else {
+                    self.clear_atomics();
+                    return None;
+                };
+                total.0 = total.0.merge(s);
+                total.1.add(&t);
+            }
+        }
+        for (a, acc) in self.atomics.iter().zip(self.accum.iter_mut()) {
+            let m = a.m.load(Ordering::Relaxed);
+            if m > 0 {
+                let phi = |c: usize| f32::from_bits(a.phi[c].load(Ordering::Relaxed));
+                *acc = (Rgb::from_array([phi(0), phi(1), phi(2)]), m);
+            }
+        }
+        self.clear_atomics();
+        self.report.times.photons += t2.elapsed();
+        Some(total)
+    }
+
+    fn clear_atomics(&self) {
+        for a in &self.atomics {
+            a.m.store(0, Ordering::Relaxed);
+            for c in &a.phi {
+                c.store(0, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// §4.2 and §4.3 by gathering: photon hits are recorded in batches, binned by cell,
+    /// and every visible point gathers the hits of its cells (no atomics).
+    fn photon_pass_gather(
+        &mut self,
+        iter: u32,
+        shape: Option<GridShape>,
+        radii: &[f32],
+        abort: &Abort<'_>,
+    ) -> Option<(PhotonStats, LightTally)> {
+        let t2 = Instant::now();
+        let n_lights = self.ctx.scene.lights.len();
+        let mut total = (PhotonStats::default(), LightTally::new(n_lights));
+        let Some(shape) = shape else {
+            return Some(total);
+        };
+        if self.photon_lights.adapts() {
+            self.covered.build(&shape, &self.vps, radii);
+        }
+        let ppi = self.ctx.photons_per_iteration;
+        let mut batch_start = 0u64;
+        while batch_start < ppi {
+            let batch_end = (batch_start + GATHER_BATCH).min(ppi);
+            let Some(chunks) = self.trace_batch(iter, &shape, batch_start, batch_end, abort) else {
+                self.accum.fill((Rgb::BLACK, 0));
+                return None;
+            };
+            let mut hits = Vec::with_capacity(chunks.len());
+            for (h, s, t) in chunks {
+                total.0 = total.0.merge(s);
+                total.1.add(&t);
+                hits.push(h);
+            }
+            self.bins.build(&shape, &hits);
+            let lobes = lobes(&self.scratch);
+            let g = gather::gather_all(
+                &shape,
+                &self.bins,
+                &self.vps,
+                &lobes,
+                radii,
+                &mut self.accum,
+            );
+            total.0.checks += g.checks;
+            total.0.deposits += g.deposits;
+            if batch_start == 0 && self.report.visible_points > 0 {
+                // Every batch visits the same cells.
+                self.report.cells_per_visible_point =
+                    g.cells as f64 / self.report.visible_points as f64;
+            }
+            batch_start = batch_end;
+        }
+        self.report.times.photons += t2.elapsed();
+        Some(total)
+    }
+
+    /// Photons `lo..hi` of `iter`, traced in parallel chunks; their hits inside the grid.
+    #[allow(clippy::type_complexity)]
+    fn trace_batch(
+        &self,
+        iter: u32,
+        shape: &GridShape,
+        lo: u64,
+        hi: u64,
+        abort: &Abort<'_>,
+    ) -> Option<Vec<(Vec<gather::PhotonHit>, PhotonStats, LightTally)>> {
+        let (ctx, covered) = (&self.ctx, &self.covered);
+        let n_lights = ctx.scene.lights.len();
+        (0..(hi - lo).div_ceil(PHOTON_CHUNK as u64))
+            .into_par_iter()
+            .map(|c| {
+                if abort.now() {
+                    return None;
+                }
+                let _flush = fpenv::FlushDenormals::new();
+                let mut s = PhotonStats::default();
+                let mut tally = LightTally::new(n_lights);
+                let start = lo + c * PHOTON_CHUNK as u64;
+                let mut hits = Vec::with_capacity(PHOTON_CHUNK * 2);
+                for k in start..(start + PHOTON_CHUNK as u64).min(hi) {
+                    photon_pass::trace_photon(
+                        ctx,
+                        iter,
+                        k,
+                        &mut s,
+                        &mut tally,
+                        |p, wi, beta, s| {
+                            let (cell, inside) = shape.to_grid(p);
+                            if inside {
+                                s.lookups += 1;
+                                hits.push(gather::PhotonHit { p, wi, beta, cell });
+                            }
+                            inside && covered.contains(cell)
+                        },
+                    );
+                }
+                Some((hits, s, tally))
+            })
+            .collect()
+    }
+
+    /// §4.4: the radius and flux update, and this iteration's direct light added to the
+    /// pixels (a pixel whose photons summed to a non-finite value keeps its statistics: the
+    /// sample is dropped and counted).
+    fn update(&mut self, tiles: TileOutput) {
+        let dropped: u64 = self
+            .pixels
+            .par_iter_mut()
+            .zip(self.vps.par_iter_mut())
+            .zip(self.accum.par_iter_mut())
+            .with_min_len(4096)
+            .map(|((px, vp), acc)| {
+                let (phi, m) = *acc;
+                let mut bad = 0;
+                if m > 0 {
+                    let next = update::update(px.stats, phi, m, vp.beta);
+                    if next.tau.is_finite() {
+                        px.stats = next;
+                    } else {
+                        bad = 1;
+                    }
+                }
+                px.ld += vp.ld;
+                *acc = (Rgb::BLACK, 0);
+                vp.beta = Rgb::BLACK;
+                vp.lobe_count = 0;
+                bad
+            })
+            .sum();
+        self.report.non_finite_samples += dropped + tiles.non_finite;
+    }
+
+    /// The image of the iterations done, row-major over the crop window, film scale applied.
+    pub fn image(&self) -> Vec<Rgb> {
+        let scale = self.ctx.scene.film.scale;
+        form_image(
+            &self.layout,
+            &self.pixels,
+            self.report.iterations,
+            self.ctx.photons_per_iteration,
+        )
+        .into_iter()
+        .map(|c| c * scale)
+        .collect()
+    }
+
+    /// Writes `img` to every output.
+    pub fn write(&mut self, img: &[Rgb]) -> Result<(), RenderError> {
+        for path in &self.opts.outputs {
+            crate::film::write_pixels(path, self.layout.bounds, img, 1.0)
+                .map_err(|e| RenderError::Output(e.message))?;
+        }
+        if !self.opts.outputs.is_empty() {
+            self.report.writes += 1;
+        }
+        Ok(())
+    }
+
+    /// The report, with the per-light and radius statistics and `image` as the final image.
+    pub fn finish(mut self, image: Vec<Rgb>) -> RenderReport {
+        let r = &mut self.report;
+        r.total = self.start.elapsed();
+        let probabilities = self.photon_lights.probabilities();
+        r.lights = (0..self.ctx.scene.lights.len())
+            .map(|l| LightReport {
+                shot: self.photon_lights.total.shot[l],
+                reached: self.photon_lights.total.reached[l],
+                probability: probabilities[l],
+            })
+            .collect();
+        if self.totals.lookups > 0 {
+            r.checks_per_lookup = self.totals.checks as f64 / self.totals.lookups as f64;
+            r.deposits_per_lookup = self.totals.deposits as f64 / self.totals.lookups as f64;
+        }
+        let mut radii: Vec<f32> = self.pixels.iter().map(|p| p.stats.radius).collect();
+        radii.sort_by(|a, b| a.total_cmp(b));
+        if !radii.is_empty() {
+            r.radius = RadiusStats {
+                min: radii[0],
+                median: radii[radii.len() / 2],
+                max: radii[radii.len() - 1],
+            };
+        }
+        if !image.is_empty() {
+            r.width = self.layout.bounds.width();
+            r.height = self.layout.bounds.height();
+        }
+        r.image = image;
+        self.report
+    }
+}

@@ -1,0 +1,94 @@
+//! Allocations whose size comes from the input (film resolution, photon counts, subdivision
+//! levels): checked against what the machine has before they are made, so that a scene that
+//! asks for too much gets a message naming what needs the memory, not an abort.
+//!
+//! Linux over-commits: a huge `Vec` can be reserved and then kill the process when it is
+//! touched. So a request is compared with the machine's physical memory first (an explicit
+//! budget), and only then reserved with `try_reserve_exact`.
+
+/// The memory the renderer may use: the machine's physical memory (Linux `MemTotal`), or
+/// 2⁴⁰ bytes where that cannot be read.
+pub fn budget_bytes() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|s| {
+            let line = s.lines().find(|l| l.starts_with("MemTotal:"))?;
+            let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+            Some(kb.saturating_mul(1024))
+        })
+        .unwrap_or(1 << 40)
+}
+
+/// A byte count for messages: "12.5 GiB".
+pub fn format_bytes(b: u128) -> String {
+    const UNITS: [&str; 6] = ["bytes", "KiB", "MiB", "GiB", "TiB", "PiB"];
+    let mut v = b as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u + 1 < UNITS.len() {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{b} bytes")
+    } else {
+        format!("{v:.1} {}", UNITS[u])
+    }
+}
+
+/// Checks that `count` items of `item_bytes` each fit in the budget; `what` names the
+/// request ("SPPM's per-pixel state for 100000 x 100000 pixels").
+pub fn check(count: u128, item_bytes: u128, what: &str) -> Result<(), String> {
+    let need = count.saturating_mul(item_bytes);
+    let have = budget_bytes() as u128;
+    if need > have {
+        return Err(format!(
+            "{what} needs {} ({count} x {item_bytes} bytes), more than this machine's {} of memory",
+            format_bytes(need),
+            format_bytes(have)
+        ));
+    }
+    Ok(())
+}
+
+/// A vector of `n` copies of `value`, or an error naming `what` if it cannot be allocated.
+pub fn try_filled<T: Clone>(n: usize, value: T, what: &str) -> Result<Vec<T>, String> {
+    try_with(n, what, |_| value.clone())
+}
+
+/// A vector of `f(0), …, f(n − 1)`, or an error naming `what` if it cannot be allocated.
+pub fn try_with<T>(n: usize, what: &str, f: impl FnMut(usize) -> T) -> Result<Vec<T>, String> {
+    check(n as u128, std::mem::size_of::<T>().max(1) as u128, what)?;
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| {
+        format!(
+            "{what} needs {}, which cannot be allocated",
+            format_bytes(n as u128 * std::mem::size_of::<T>() as u128)
+        )
+    })?;
+    v.extend((0..n).map(f));
+    Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn requests_beyond_the_machine_are_refused_with_their_size() {
+        let e = try_filled(usize::MAX / 16, 0u64, "the test's buffer").unwrap_err();
+        assert!(e.contains("the test's buffer needs"), "{e}");
+        assert!(e.contains("PiB") || e.contains("TiB"), "{e}");
+        let v = try_filled(1000, 7u32, "small").unwrap();
+        assert_eq!(v.len(), 1000);
+        assert!(v.iter().all(|x| *x == 7));
+        assert_eq!(try_with(3, "i", |i| i * 2).unwrap(), vec![0, 2, 4]);
+    }
+
+    #[test]
+    fn the_budget_is_the_physical_memory() {
+        let b = budget_bytes();
+        assert!(b >= 1 << 28, "{b}");
+        assert_eq!(format_bytes(1536), "1.5 KiB");
+        assert_eq!(format_bytes(12), "12 bytes");
+    }
+}
