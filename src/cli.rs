@@ -11,6 +11,7 @@ pub mod convergence;
 pub mod diff;
 pub mod display;
 pub mod info;
+pub mod merge;
 pub mod plot;
 pub mod progress;
 pub mod render;
@@ -47,7 +48,8 @@ pub fn parse_args(argv: impl IntoIterator<Item = OsString>) -> Result<Cli, clap:
 
 /// Run the program (arguments without the program name); returns the exit status.
 pub fn run(argv: impl IntoIterator<Item = OsString>) -> i32 {
-    let cli = match parse_args(argv) {
+    let argv: Vec<OsString> = argv.into_iter().collect();
+    let cli = match parse_args(argv.clone()) {
         Ok(c) => c,
         Err(e) => {
             // Help and version go to stdout with status 0, usage errors to stderr with 2.
@@ -59,6 +61,7 @@ pub fn run(argv: impl IntoIterator<Item = OsString>) -> i32 {
         Some(Command::Diff(d)) => diff::run(&d),
         Some(Command::Plot(p)) => plot::run(&p),
         Some(Command::Info(i)) => info::run(&i),
+        Some(Command::Merge(m)) => merge::run(&m),
         Some(Command::Completions { shell }) => {
             clap_complete::generate(
                 shell,
@@ -68,8 +71,54 @@ pub fn run(argv: impl IntoIterator<Item = OsString>) -> i32 {
             );
             EXIT_OK
         }
-        None => render::run(&cli.render),
+        None => match resume_context(cli, &argv) {
+            Ok((cli, context)) => render::run(&cli.render, &context),
+            Err(code) => code,
+        },
     }
+}
+
+/// The command line and context of a render: with `--resume`, the checkpoint's recorded
+/// command line with this one's flags applied over it.
+fn resume_context(cli: Cli, argv: &[OsString]) -> Result<(Cli, render::Context), i32> {
+    let text: Vec<String> = argv
+        .iter()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect();
+    let Some(path) = cli.render.resume.clone() else {
+        let context = render::Context {
+            command_line: text,
+            resume: None,
+        };
+        return Ok((cli, context));
+    };
+    let ck = crate::integrators::sppm::state::read(&path).map_err(|e| {
+        eprintln!("error: {e}");
+        EXIT_ERROR
+    })?;
+    let recorded = ck.meta.identity.command_line.clone();
+    // The recorded command line, then this one's flags over it (the last of a repeated flag
+    // wins); scenes given again replace the recorded ones.
+    let reparse = || -> Result<Cli, clap::Error> {
+        let all = recorded
+            .iter()
+            .map(OsString::from)
+            .chain(argv.iter().cloned());
+        let mut c = parse_args(all)?;
+        if !cli.render.scenes.is_empty() {
+            c.render.scenes = cli.render.scenes.clone();
+        }
+        Ok(c)
+    };
+    let c = reparse().map_err(|e| {
+        let _ = e.print();
+        EXIT_USAGE
+    })?;
+    let context = render::Context {
+        command_line: recorded,
+        resume: Some(std::sync::Arc::new(ck)),
+    };
+    Ok((c, context))
 }
 
 /// Peak resident memory of this process in bytes (Linux), if known.

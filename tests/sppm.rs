@@ -291,3 +291,54 @@ WorldEnd
     let d = scene("WorldBegin\nLightSource \"point\"\nWorldEnd\n");
     assert_eq!(settings(&d), SppmSettings::default());
 }
+
+fn global(mut set: SppmSettings) -> SppmSettings {
+    set.radius_schedule = caustica::integrators::RadiusSchedule::Global;
+    set
+}
+
+#[test]
+fn the_global_schedule_converges_to_the_furnace_and_the_caustic() {
+    // Knaus and Zwicker's schedule: every iteration an independent estimate at a radius
+    // shrinking as i^(−1/3); the mean of the iterations must reach the same analytic values
+    // as the per-pixel schedule (see the two tests above), and the error must fall.
+    let (a, i, r) = (0.5f64, 8.0f64, 2.0f64);
+    let max_depth = 3u32;
+    let expected = a / std::f64::consts::PI * i / (r * r)
+        * (0..max_depth).map(|k| a.powi(k as i32)).sum::<f64>();
+    let mut errors = Vec::new();
+    for iterations in [4u32, 32] {
+        let s = scene(&furnace_scene(a as f32, i as f32, max_depth, iterations));
+        let rep = render(&s, &global(settings(&s)), DepositMode::Gather);
+        let (m, se) = mean_and_se(&rep.image, rep.width, rep.height, 8, 1);
+        assert!(
+            (m - expected).abs() <= 4.0 * se + 0.005 * expected,
+            "{iterations} iterations: mean {m} ± {se}, expected {expected}"
+        );
+        errors.push(rmse_vs(&rep.image, |_| expected, 1));
+    }
+    assert!(errors[1] < 0.7 * errors[0], "{errors:?}");
+    let (kd, kr, li) = (0.5f64, 0.8f64, 10.0f64);
+    let s = scene(&caustic_scene(24));
+    let rep = render(&s, &global(settings(&s)), DepositMode::Gather);
+    let (w, h) = (rep.width, rep.height);
+    let want: Vec<f64> = (0..w * h)
+        .map(|k| {
+            let (px, py) = ((k % w) as f32 + 0.5, (k / w) as f32 + 0.5);
+            let ray = s
+                .camera
+                .generate_ray(caustica::geometry::vec2(px, py), [0.5, 0.5])
+                .ray;
+            let p = ray.at((3.0 - ray.o.z) / ray.d.z);
+            let d2 = (p.x * p.x + p.y * p.y) as f64 + 16.0;
+            kd / std::f64::consts::PI * kr * li * (4.0 / d2.sqrt()) / d2
+        })
+        .collect();
+    let img_mean = rep.image.iter().map(|p| p.g as f64).sum::<f64>() / rep.image.len() as f64;
+    let want_mean = want.iter().sum::<f64>() / want.len() as f64;
+    let (_, se) = mean_and_se(&rep.image, w, h, 8, 1);
+    assert!(
+        (img_mean - want_mean).abs() <= 4.0 * se + 0.02 * want_mean,
+        "caustic {img_mean} ± {se}, image light {want_mean}"
+    );
+}

@@ -54,6 +54,9 @@ pub enum Command {
     /// Describe a scene without rendering it: shapes, lights, materials, textures, camera, film,
     /// integrator and the warnings
     Info(InfoArgs),
+    /// Combine the checkpoints of a complete set of shards (--shard K/N --checkpoint PART)
+    /// into the image one process would have rendered, bit for bit
+    Merge(MergeArgs),
     /// Print a shell completion script (e.g. `caustica completions bash > caustica.bash`)
     Completions {
         /// the shell
@@ -89,6 +92,30 @@ pub enum DepositChoice {
     #[default]
     Gather,
     Atomic,
+}
+
+/// `--radius-schedule`: `perpixel` (SPPM's) or `global` (Knaus and Zwicker's; needed by
+/// shards).
+#[allow(missing_docs)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ScheduleChoice {
+    Perpixel,
+    Global,
+}
+
+/// `--shard`: `K/N`, or `auto` (Slurm's array variables), or `auto/N` (the index from
+/// Slurm or a Kubernetes indexed Job, N given).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShardArg {
+    /// shard K of N
+    Fixed {
+        /// K
+        index: u32,
+        /// N
+        count: u32,
+    },
+    /// from the environment; the count given or from Slurm
+    Auto(Option<u32>),
 }
 
 /// `--radius`: a world-space value or `auto`.
@@ -221,6 +248,41 @@ pub struct RenderArgs {
     #[arg(long, value_name = "REF.exr", help_heading = "Preview and convergence")]
     pub reference: Option<PathBuf>,
 
+    /// Save the whole SPPM state to this file (an OpenEXR image with the state in its
+    /// channels and header) at the end, at the time limit, on Ctrl-C and every
+    /// --checkpoint-every iterations; resume it with --resume
+    #[arg(long, value_name = "FILE.exr", help_heading = "Checkpoints and shards")]
+    pub checkpoint: Option<PathBuf>,
+
+    /// Also save the checkpoint every N iterations [default: only at the end]
+    #[arg(long, value_name = "N", value_parser = positive::<u32>, requires = "checkpoint",
+          help_heading = "Checkpoints and shards")]
+    pub checkpoint_every: Option<u32>,
+
+    /// Continue the render saved in this checkpoint (its scene and flags are recorded in it;
+    /// flags given here override them, e.g. --iterations, --time-limit)
+    #[arg(long, value_name = "FILE.exr", help_heading = "Checkpoints and shards")]
+    pub resume: Option<PathBuf>,
+
+    /// Render only the iterations i with i mod N = K (needs --radius-schedule global); 'auto'
+    /// takes K and N from Slurm's SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT, 'auto/N' K
+    /// from Slurm or a Kubernetes indexed Job's JOB_COMPLETION_INDEX
+    #[arg(long, value_name = "K/N|auto|auto/N", value_parser = shard_arg,
+          help_heading = "Checkpoints and shards")]
+    pub shard: Option<ShardArg>,
+
+    /// How the gather radius shrinks: per pixel (SPPM's) or the same for every pixel at each
+    /// iteration (Knaus and Zwicker's, whose iterations are independent: shards need it)
+    /// [default: the scene's radiusschedule, or perpixel]
+    #[arg(
+        long,
+        value_enum,
+        value_name = "perpixel|global",
+        hide_possible_values = true,
+        help_heading = "SPPM"
+    )]
+    pub radius_schedule: Option<ScheduleChoice>,
+
     /// Draw relMSE against time (log-log axes, 800x600 pixels) of this render to a PNG
     /// file; needs --reference
     #[arg(long, value_name = "FILE.png", value_parser = png_path, requires = "reference",
@@ -283,6 +345,20 @@ pub struct PlotArgs {
     /// The PNG file to draw (800x600 pixels, relMSE against seconds on log-log axes)
     #[arg(long, value_name = "FILE.png", value_parser = png_path, required = true)]
     pub out: PathBuf,
+}
+
+/// `caustica merge PART... --outfile F`.
+#[derive(Clone, Debug, Args)]
+pub struct MergeArgs {
+    /// the shards' checkpoints, in any order
+    #[arg(value_name = "PART", required = true)]
+    pub parts: Vec<PathBuf>,
+    /// The merged image (.exr, .pfm or .png)
+    #[arg(long, value_name = "F", required = true)]
+    pub outfile: PathBuf,
+    /// Also write the merged state as one checkpoint
+    #[arg(long, value_name = "FILE.exr")]
+    pub checkpoint: Option<PathBuf>,
 }
 
 /// `caustica info SCENE...`.
@@ -359,6 +435,58 @@ fn photons(s: &str) -> Result<u64, String> {
     }
 }
 
+fn shard_arg(s: &str) -> Result<ShardArg, String> {
+    let bad = || "expected K/N with 0 <= K < N, 'auto' or 'auto/N'".to_string();
+    if s == "auto" {
+        return Ok(ShardArg::Auto(None));
+    }
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let n: u32 = n.parse().map_err(|_| bad())?;
+    if n == 0 {
+        return Err(bad());
+    }
+    if k == "auto" {
+        return Ok(ShardArg::Auto(Some(n)));
+    }
+    match k.parse::<u32>() {
+        Ok(index) if index < n => Ok(ShardArg::Fixed { index, count: n }),
+        _ => Err(bad()),
+    }
+}
+
+impl ShardArg {
+    /// The shard, with `auto` read from `env` (Slurm's array variables, or a Kubernetes
+    /// indexed Job's JOB_COMPLETION_INDEX).
+    pub fn resolve(
+        self,
+        env: impl Fn(&str) -> Option<String>,
+    ) -> Result<crate::integrators::sppm::state::Shard, String> {
+        use crate::integrators::sppm::state::Shard;
+        let (index, count) = match self {
+            ShardArg::Fixed { index, count } => (index, count),
+            ShardArg::Auto(given) => {
+                let num = |name: &str| env(name).and_then(|v| v.trim().parse::<u32>().ok());
+                let index = match (num("SLURM_ARRAY_TASK_ID"), num("JOB_COMPLETION_INDEX")) {
+                    (Some(id), _) => id - num("SLURM_ARRAY_TASK_MIN").unwrap_or(0).min(id),
+                    (None, Some(i)) => i,
+                    (None, None) => return Err(
+                        "--shard auto: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set"
+                            .into(),
+                    ),
+                };
+                let count = given.or_else(|| num("SLURM_ARRAY_TASK_COUNT")).ok_or(
+                    "--shard auto: SLURM_ARRAY_TASK_COUNT is not set; give the count as auto/N",
+                )?;
+                (index, count)
+            }
+        };
+        if count == 0 || index >= count {
+            return Err(format!("--shard: shard {index} of {count} does not exist"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
 fn host_port(s: &str) -> Result<String, String> {
     match s.rsplit_once(':') {
         Some((host, port)) if !host.is_empty() && port.parse::<u16>().is_ok() => Ok(s.into()),
@@ -420,5 +548,49 @@ mod tests {
         assert_eq!(photons("4294967295"), Ok(4294967295));
         assert!(host_port("localhost:14158").is_ok() && host_port("14158").is_err());
         assert!(png_path("a.PNG").is_ok() && png_path("a.jpg").is_err());
+        assert_eq!(shard_arg("2/5"), Ok(ShardArg::Fixed { index: 2, count: 5 }));
+        assert!(shard_arg("5/5").is_err() && shard_arg("1/0").is_err() && shard_arg("x").is_err());
+        assert_eq!(shard_arg("auto/4"), Ok(ShardArg::Auto(Some(4))));
+    }
+
+    #[test]
+    fn auto_shards_come_from_slurm_or_kubernetes() {
+        use crate::integrators::sppm::state::Shard;
+        let env = |vars: &'static [(&'static str, &'static str)]| {
+            move |k: &str| {
+                vars.iter()
+                    .find(|(n, _)| *n == k)
+                    .map(|(_, v)| v.to_string())
+            }
+        };
+        let slurm = env(&[
+            ("SLURM_ARRAY_TASK_ID", "3"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ]);
+        assert_eq!(
+            ShardArg::Auto(None).resolve(slurm),
+            Ok(Shard { index: 3, count: 4 })
+        );
+        let one_based = env(&[
+            ("SLURM_ARRAY_TASK_ID", "4"),
+            ("SLURM_ARRAY_TASK_MIN", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ]);
+        assert_eq!(
+            ShardArg::Auto(None).resolve(one_based),
+            Ok(Shard { index: 3, count: 4 })
+        );
+        let k8s = env(&[("JOB_COMPLETION_INDEX", "1")]);
+        assert_eq!(
+            ShardArg::Auto(Some(2)).resolve(k8s),
+            Ok(Shard { index: 1, count: 2 })
+        );
+        assert!(ShardArg::Auto(None)
+            .resolve(env(&[("JOB_COMPLETION_INDEX", "1")]))
+            .is_err());
+        assert!(ShardArg::Auto(Some(2)).resolve(env(&[])).is_err());
+        assert!(ShardArg::Auto(Some(2))
+            .resolve(env(&[("JOB_COMPLETION_INDEX", "2")]))
+            .is_err());
     }
 }

@@ -1,6 +1,6 @@
 //! The render driver: load the scene, apply the command line, render, report.
 
-use super::args::{DepositChoice, IntegratorChoice, OnOff, RadiusArg, RenderArgs};
+use super::args::{DepositChoice, IntegratorChoice, OnOff, RadiusArg, RenderArgs, ScheduleChoice};
 use super::convergence::Convergence;
 use super::display::Display;
 use super::progress::Progress;
@@ -122,6 +122,9 @@ fn prepare(args: &RenderArgs) -> Result<(Scene, Vec<PathBuf>), String> {
     if let Some(p) = &args.convergence_plot {
         check_writable(p, "--convergence-plot")?;
     }
+    if let Some(p) = &args.checkpoint {
+        check_writable(p, "--checkpoint")?;
+    }
     Ok((scene, outputs))
 }
 
@@ -162,8 +165,18 @@ pub fn check_writable(path: &Path, what: &str) -> Result<(), String> {
     }
 }
 
+/// What a render needs beyond its arguments: the command line as given (recorded in
+/// checkpoints) and the checkpoint to resume from.
+#[derive(Clone, Debug, Default)]
+pub struct Context {
+    /// the arguments as given (without the program name)
+    pub command_line: Vec<String>,
+    /// `--resume`'s checkpoint, read and checked for format
+    pub resume: Option<Arc<sppm::state::Checkpoint>>,
+}
+
 /// Renders as the command line says; returns the exit status.
-pub fn run(args: &RenderArgs) -> i32 {
+pub fn run(args: &RenderArgs, context: &Context) -> i32 {
     if let Some(n) = args.nthreads {
         // Fails if the threads cannot be started (or a pool exists already, which is not
         // the case in the binary): an error, not a panic.
@@ -190,7 +203,7 @@ pub fn run(args: &RenderArgs) -> i32 {
             return EXIT_ERROR;
         }
     };
-    let result = render(&scene, args, &outputs, &watchers, &progress, &stop);
+    let result = render(&scene, args, context, &outputs, &watchers, &progress, &stop);
     progress.finish();
     if let Some(d) = &watchers.display {
         d.finish();
@@ -218,6 +231,7 @@ type RunResult = Result<(RenderReport, Settings, bool), sppm::RenderError>;
 fn render(
     scene: &Scene,
     args: &RenderArgs,
+    context: &Context,
     outputs: &[PathBuf],
     watchers: &Watchers,
     progress: &Progress,
@@ -235,12 +249,42 @@ fn render(
         time_limit: args.time_limit,
         auto_radius: args.radius == Some(RadiusArg::Auto),
         on_image: watchers.hook(),
+        shard: match args.shard {
+            Some(s) => s
+                .resolve(|k| std::env::var(k).ok())
+                .map_err(sppm::RenderError::Scene)?,
+            None => Default::default(),
+        },
+        checkpoint: args.checkpoint.as_ref().map(|p| sppm::CheckpointSpec {
+            path: p.clone(),
+            every: args.checkpoint_every.unwrap_or(0),
+        }),
+        resume: context.resume.clone(),
+        identity: sppm::state::Identity {
+            scene_hash: format!("{:016x}", scene.source_hash),
+            scenes: args
+                .scenes
+                .iter()
+                .map(|p| {
+                    std::fs::canonicalize(p)
+                        .unwrap_or(p.clone())
+                        .display()
+                        .to_string()
+                })
+                .collect(),
+            settings: String::new(),
+            command_line: context.command_line.clone(),
+        },
         ..Default::default()
     };
-    let use_path = match args.integrator {
-        Some(i) => i == IntegratorChoice::Path,
-        None => matches!(scene.integrator, IntegratorSettings::Path(_)),
-    };
+    if use_path_tracer(scene, args)
+        && (opts.checkpoint.is_some() || opts.resume.is_some() || args.shard.is_some())
+    {
+        return Err(sppm::RenderError::Scene(
+            "checkpoints and shards are for SPPM renders, not the path tracer".into(),
+        ));
+    }
+    let use_path = use_path_tracer(scene, args);
     if !use_path && scene.materials.iter().any(|m| m.has_bssrdf()) {
         progress.warn(
             "warning: SPPM renders the surface of subsurface materials only (a dielectric boundary, as pbrt-v3's SPPM does); light scattering inside them needs --integrator path",
@@ -250,6 +294,13 @@ fn render(
         run_path(scene, args, &opts, stop).map(|(r, s)| (r, s, true))
     } else {
         run_sppm(scene, args, &opts, stop, progress).map(|(r, s)| (r, s, false))
+    }
+}
+
+fn use_path_tracer(scene: &Scene, args: &RenderArgs) -> bool {
+    match args.integrator {
+        Some(i) => i == IntegratorChoice::Path,
+        None => matches!(scene.integrator, IntegratorSettings::Path(_)),
     }
 }
 
@@ -280,6 +331,12 @@ fn sppm_settings(scene: &Scene, args: &RenderArgs) -> crate::integrators::SppmSe
         settings.adaptive_lights = a == OnOff::On;
     }
     settings.seed = args.seed.unwrap_or(0);
+    if let Some(r) = args.radius_schedule {
+        settings.radius_schedule = match r {
+            ScheduleChoice::Perpixel => crate::integrators::RadiusSchedule::PerPixel,
+            ScheduleChoice::Global => crate::integrators::RadiusSchedule::Global,
+        };
+    }
     settings
 }
 

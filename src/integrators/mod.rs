@@ -30,6 +30,21 @@ pub struct SppmSettings {
     /// Halton points, so that runs with different seeds have independent noise; 0 is the
     /// unscrambled sequences of pbrt-v3
     pub seed: u64,
+    /// `radiusschedule` (a Caustica extension): `perpixel` (SPPM's, the default) or `global`
+    pub radius_schedule: RadiusSchedule,
+}
+
+/// How the gather radius shrinks over iterations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RadiusSchedule {
+    /// SPPM's (§4.4 of SPPM.md): each pixel's radius shrinks with the photons it collected;
+    /// every iteration builds on the ones before
+    #[default]
+    PerPixel,
+    /// Knaus and Zwicker's probabilistic PPM: the radius of iteration i is the same for every
+    /// pixel, r²ᵢ₊₁ = r²ᵢ (i + α)/(i + 1) (1-based i, α = 2/3), and every iteration is an
+    /// independent estimate, averaged — so iterations can run anywhere, in any order
+    Global,
 }
 
 impl Default for SppmSettings {
@@ -43,6 +58,7 @@ impl Default for SppmSettings {
             adaptive_lights: true,
             light_strategy: path::LightStrategy::Bvh,
             seed: 0,
+            radius_schedule: RadiusSchedule::PerPixel,
         }
     }
 }

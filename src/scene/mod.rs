@@ -73,6 +73,9 @@ pub struct Scene {
     pub warnings: Vec<Warning>,
     /// some texture filters with screen-space derivatives (camera rays then carry them)
     pub needs_differentials: bool,
+    /// FNV-1a 64 of the texts of the scene files (in the order parsed, with their includes):
+    /// what checkpoints record to recognise the scene
+    pub source_hash: u64,
     /// the camera or some geometry moves during the shutter (camera rays and photons then
     /// carry a time sample; without motion they take none, so static images do not change)
     pub has_motion: bool,

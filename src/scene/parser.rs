@@ -398,6 +398,8 @@ pub enum Directive {
 pub trait ParserTarget {
     /// Handle one directive. `dir` is the directory of the file it appeared in.
     fn directive(&mut self, d: Directive, loc: &Loc, dir: &Path) -> Result<(), SceneError>;
+    /// After a file and its includes were parsed: their texts, in the order read.
+    fn sources(&mut self, _texts: &[&str]) {}
 }
 
 /// Parse a scene file and everything it includes.
@@ -409,7 +411,7 @@ pub fn parse_file(path: &Path, target: &mut dyn ParserTarget) -> Result<(), Scen
             io_reason(&e)
         ))
     })?;
-    parse_tokens(&mut Stream::new(file), target)
+    parse_all(Stream::new(file), target)
 }
 
 /// Parse scene text (for the embedded demo scene and tests); `name` labels locations and
@@ -424,7 +426,7 @@ pub fn parse_str(
         path: dir.join(name),
         text: text.to_string(),
     });
-    parse_tokens(&mut Stream::new(file), target)
+    parse_all(Stream::new(file), target)
 }
 
 /// A human-readable reason for an I/O error ("file not found" for NotFound).
@@ -638,6 +640,14 @@ fn parse_params(tz: &mut Stream) -> Result<ParamSet, SceneError> {
         ps.push(param);
     }
     Ok(ps)
+}
+
+/// Parses the stream, then hands the target the texts of every file read.
+fn parse_all(mut tz: Stream, target: &mut dyn ParserTarget) -> Result<(), SceneError> {
+    parse_tokens(&mut tz, target)?;
+    let texts: Vec<&str> = tz.files.iter().map(|f| f.text.as_str()).collect();
+    target.sources(&texts);
+    Ok(())
 }
 
 fn parse_tokens(tz: &mut Stream, target: &mut dyn ParserTarget) -> Result<(), SceneError> {

@@ -11,6 +11,7 @@ use super::gather::{self, CoveredCells, PhotonBins};
 use super::grid::{GridShape, VisiblePointGrid};
 use super::photon_lights::{LightTally, PhotonLights};
 use super::photon_pass::{self, PhotonStats};
+use super::state::{self, Checkpoint, Pixels};
 use super::update::{self, PixelStats};
 use super::{
     form_image, split_tiles, DepositMode, LightReport, PixelAtomics, PixelState, RadiusStats,
@@ -18,7 +19,7 @@ use super::{
     AUTO_RADIUS_PIXELS, GATHER_BATCH, PHOTON_CHUNK,
 };
 use crate::bsdf::Lobe;
-use crate::integrators::{fpenv, SppmSettings};
+use crate::integrators::{fpenv, RadiusSchedule, SppmSettings};
 use crate::memory;
 use crate::sampling::samplers::HaltonSampler;
 use crate::sampling::Distribution1D;
@@ -66,15 +67,21 @@ pub struct Sppm<'a> {
     photon_lights: PhotonLights,
     covered: CoveredCells,
     totals: PhotonStats,
-    /// what the render did so far
+    /// the global schedule's fixed-point sums of the iterations' estimates (tile order);
+    /// empty under the per-pixel schedule
+    sums: Vec<[i128; 3]>,
+    /// scene and settings, as checkpoints record them
+    identity: state::Identity,
+    /// what the render did so far (`iterations`: those of this shard completed)
     pub report: RenderReport,
     /// when the render started
     pub start: Instant,
 }
 
 /// Bytes of state per pixel, for the memory check.
-fn bytes_per_pixel(deposit: DepositMode) -> usize {
+fn bytes_per_pixel(deposit: DepositMode, global: bool) -> usize {
     let base = std::mem::size_of::<PixelState>()
+        + if global { 48 } else { 0 }
         + std::mem::size_of::<VisiblePoint>()
         + std::mem::size_of::<(Rgb, u32)>()
         // the radii, the image and the grid's entries
@@ -100,8 +107,18 @@ impl<'a> Sppm<'a> {
             bounds.width(),
             bounds.height()
         );
-        memory::check(n as u128, bytes_per_pixel(opts.deposit) as u128, &what)
-            .map_err(RenderError::Scene)?;
+        let global = settings.radius_schedule == RadiusSchedule::Global;
+        if !global && opts.shard != state::Shard::default() {
+            return Err(RenderError::Scene(
+                "shards need the global radius schedule (--radius-schedule global): under the per-pixel schedule every iteration builds on the ones before".into(),
+            ));
+        }
+        memory::check(
+            n as u128,
+            bytes_per_pixel(opts.deposit, global) as u128,
+            &what,
+        )
+        .map_err(RenderError::Scene)?;
         let fail = |e: String| RenderError::Scene(e);
         let stats = PixelStats {
             radius: settings.radius,
@@ -125,6 +142,11 @@ impl<'a> Sppm<'a> {
             DepositMode::Gather => Vec::new(),
         };
         let accum = memory::try_filled(n, (Rgb::BLACK, 0), &what).map_err(fail)?;
+        let sums = if global {
+            memory::try_filled(n, [0i128; 3], &what).map_err(fail)?
+        } else {
+            Vec::new()
+        };
         let layout = TiledPixels::new(bounds);
         let photons_per_iteration = if settings.photons_per_iteration > 0 {
             settings.photons_per_iteration as u64
@@ -154,7 +176,13 @@ impl<'a> Sppm<'a> {
             accum,
             bins: PhotonBins::default(),
             base_sampler: HaltonSampler::new(settings.iterations, res, settings.seed),
-            photon_lights: PhotonLights::new(&scene.lights, settings.adaptive_lights),
+            // Under the global schedule iterations are independent: no adaptation.
+            photon_lights: PhotonLights::new(&scene.lights, settings.adaptive_lights && !global),
+            sums,
+            identity: state::Identity {
+                settings: state::settings_identity(settings, opts),
+                ..opts.identity.clone()
+            },
             covered: CoveredCells::default(),
             totals: PhotonStats::default(),
             report: RenderReport {
@@ -166,15 +194,40 @@ impl<'a> Sppm<'a> {
         })
     }
 
+    fn global(&self) -> bool {
+        !self.sums.is_empty()
+    }
+
+    /// Before the first iteration of the global schedule with `--radius auto`: the camera
+    /// pass of iteration 0 measures the initial radius (every shard does, so all agree).
+    /// False if abandoned.
+    pub fn prepare(&mut self, abort: &Abort<'_>) -> bool {
+        if self.global() && self.opts.auto_radius && self.opts.resume.is_none() {
+            if self.camera_pass(0, abort).is_none() {
+                return false;
+            }
+            self.choose_auto_radius();
+        }
+        true
+    }
+
     /// Runs iteration `iter` (0-based); false if it was abandoned (then nothing changed).
     pub fn iterate(&mut self, iter: u32, abort: &Abort<'_>) -> bool {
+        if self.global() {
+            let r = state::global_radius(self.report.initial_radius, iter);
+            for p in self.pixels.iter_mut() {
+                p.stats.radius = r;
+            }
+        }
         let t0 = Instant::now();
         let Some(tiles) = self.camera_pass(iter, abort) else {
             return false;
         };
         let t1 = Instant::now();
         self.report.times.camera += t1 - t0;
-        if iter == 0 && self.opts.auto_radius {
+        // The per-pixel schedule measures `--radius auto` at its first iteration.
+        let measure = !self.global() && self.opts.auto_radius && self.report.iterations == 0;
+        if measure {
             self.choose_auto_radius();
         }
         self.ctx.light_distr = self.photon_lights.distribution().clone();
@@ -183,7 +236,7 @@ impl<'a> Sppm<'a> {
             DepositMode::Atomic => self.photon_pass_atomic(iter, &radii, t1, abort),
             DepositMode::Gather => {
                 // The camera pass measured the bounds, unless the radius changed since.
-                let shape = if iter == 0 && self.opts.auto_radius {
+                let shape = if measure {
                     let vps = &self.vps;
                     GridShape::new(vps.len(), &|i: usize| {
                         (!vps[i].beta.is_black()).then(|| (vps[i].p, radii[i]))
@@ -202,9 +255,13 @@ impl<'a> Sppm<'a> {
         self.totals = self.totals.merge(stats);
         self.photon_lights.update(&tally);
         self.report.photons_emitted += self.ctx.photons_per_iteration;
-        self.update(tiles);
+        if self.global() {
+            self.update_global(tiles);
+        } else {
+            self.update(tiles);
+        }
         self.report.times.update += t3.elapsed();
-        self.report.iterations = iter + 1;
+        self.report.iterations += 1;
         true
     }
 
@@ -480,9 +537,59 @@ impl<'a> Sppm<'a> {
         self.report.non_finite_samples += dropped + tiles.non_finite;
     }
 
+    /// The global schedule's update: this iteration's estimate at each pixel, direct light
+    /// plus β Φ / (π r² N), added to the pixel's fixed-point sum.
+    fn update_global(&mut self, tiles: TileOutput) {
+        let np = self.ctx.photons_per_iteration as f64;
+        let dropped: u64 = self
+            .sums
+            .par_iter_mut()
+            .zip(self.pixels.par_iter())
+            .zip(self.vps.par_iter_mut())
+            .zip(self.accum.par_iter_mut())
+            .with_min_len(4096)
+            .map(|(((sum, px), vp), acc)| {
+                let (phi, m) = *acc;
+                let r = px.stats.radius as f64;
+                let area = std::f64::consts::PI * r * r * np;
+                let photons = if m > 0 {
+                    (vp.beta * phi) * (1.0 / area) as f32
+                } else {
+                    Rgb::BLACK
+                };
+                let mut bad = 0;
+                let est = vp.ld + photons;
+                if est.is_finite() {
+                    for (c, v) in est.to_array().into_iter().enumerate() {
+                        let (s, clamped) = state::add_fixed(sum[c], state::to_fixed(v));
+                        sum[c] = s;
+                        bad |= clamped as u64;
+                    }
+                } else {
+                    bad = 1;
+                }
+                *acc = (Rgb::BLACK, 0);
+                vp.beta = Rgb::BLACK;
+                vp.lobe_count = 0;
+                bad
+            })
+            .sum();
+        self.report.non_finite_samples += dropped + tiles.non_finite;
+    }
+
     /// The image of the iterations done, row-major over the crop window, film scale applied.
     pub fn image(&self) -> Vec<Rgb> {
         let scale = self.ctx.scene.film.scale;
+        if self.global() {
+            let n = self.report.iterations as u64;
+            let px: Vec<Rgb> = self
+                .sums
+                .par_iter()
+                .with_min_len(4096)
+                .map(|s| state::global_pixel(s, n, scale))
+                .collect();
+            return self.layout.to_row_major(&px);
+        }
         form_image(
             &self.layout,
             &self.pixels,
@@ -503,6 +610,116 @@ impl<'a> Sppm<'a> {
         if !self.opts.outputs.is_empty() {
             self.report.writes += 1;
         }
+        Ok(())
+    }
+
+    /// The state as a checkpoint.
+    pub fn checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            meta: self.meta(),
+            pixels: if self.global() {
+                Pixels::Global(self.layout.to_row_major(&self.sums))
+            } else {
+                Pixels::PerPixel(self.layout.to_row_major(&self.pixels))
+            },
+        }
+    }
+
+    /// The checkpoint's scalars.
+    fn meta(&self) -> state::Meta {
+        let b = self.layout.bounds;
+        let t = &self.photon_lights.total;
+        let settings = self.ctx.settings;
+        state::Meta {
+            format: state::FORMAT.into(),
+            version: state::VERSION,
+            identity: self.identity.clone(),
+            schedule: if self.global() { "global" } else { "perpixel" }.into(),
+            iterations: settings.iterations,
+            shard: self.opts.shard,
+            done: self.report.iterations,
+            photons_per_iteration: self.ctx.photons_per_iteration,
+            initial_radius: self.report.initial_radius,
+            film_scale: self.ctx.scene.film.scale,
+            bounds: [b.x0, b.x1, b.y0, b.y1],
+            photons_emitted: self.report.photons_emitted,
+            non_finite_samples: self.report.non_finite_samples,
+            light_shot: t.shot.clone(),
+            light_reached: t.reached.clone(),
+            light_emitted: t.emitted.clone(),
+            light_useful: t.useful.clone(),
+        }
+    }
+
+    /// Continues from `ck`, which must be of this scene, these settings and this shard.
+    pub fn restore(&mut self, ck: &Checkpoint) -> Result<(), String> {
+        let m = &ck.meta;
+        let b = self.layout.bounds;
+        let mine = self.meta();
+        if m.identity.scene_hash != mine.identity.scene_hash {
+            return Err(format!(
+                "the checkpoint was made from other scene files (content hash {}, these are {})",
+                m.identity.scene_hash, mine.identity.scene_hash
+            ));
+        }
+        if m.identity.settings != mine.identity.settings {
+            return Err(format!(
+                "the checkpoint was made with other settings:\n  checkpoint: {}\n  now:        {}",
+                m.identity.settings, mine.identity.settings
+            ));
+        }
+        if m.schedule != mine.schedule || m.shard != mine.shard {
+            return Err(format!(
+                "the checkpoint is of the {} schedule, shard {}/{}; this render is {}, shard {}/{}",
+                m.schedule,
+                m.shard.index,
+                m.shard.count,
+                mine.schedule,
+                mine.shard.index,
+                mine.shard.count
+            ));
+        }
+        if self.global() && m.iterations != mine.iterations {
+            return Err(format!(
+                "the checkpoint's global schedule has {} iterations, this render {}: they must agree",
+                m.iterations, mine.iterations
+            ));
+        }
+        if m.bounds != [b.x0, b.x1, b.y0, b.y1]
+            || m.photons_per_iteration != mine.photons_per_iteration
+        {
+            return Err(
+                "the checkpoint's film, crop window or photon count differ from this render's"
+                    .into(),
+            );
+        }
+        let n_lights = self.ctx.scene.lights.len();
+        if [
+            m.light_shot.len(),
+            m.light_reached.len(),
+            m.light_emitted.len(),
+            m.light_useful.len(),
+        ]
+        .iter()
+        .any(|l| *l != n_lights)
+        {
+            return Err("the checkpoint's lights differ from the scene's".into());
+        }
+        match &ck.pixels {
+            Pixels::PerPixel(px) if !self.global() => self.pixels = self.layout.from_row_major(px),
+            Pixels::Global(s) if self.global() => self.sums = self.layout.from_row_major(s),
+            _ => return Err("the checkpoint's pixel state is of the other schedule".into()),
+        }
+        self.report.iterations = m.done;
+        self.report.photons_emitted = m.photons_emitted;
+        self.report.non_finite_samples = m.non_finite_samples;
+        self.report.initial_radius = m.initial_radius;
+        self.photon_lights.restore(LightTally {
+            shot: m.light_shot.clone(),
+            reached: m.light_reached.clone(),
+            emitted: m.light_emitted.clone(),
+            useful: m.light_useful.clone(),
+        });
         Ok(())
     }
 

@@ -15,6 +15,7 @@ pub mod gather;
 pub mod grid;
 pub mod photon_lights;
 pub mod photon_pass;
+pub mod state;
 pub mod update;
 
 use crate::bsdf::BsdfFrame;
@@ -62,7 +63,7 @@ pub struct VisiblePoint {
 }
 
 /// Persistent per-pixel state.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PixelState {
     /// Σ over iterations of emitted + direct light along the camera path
     pub ld: Rgb,
@@ -137,6 +138,24 @@ pub struct RenderOptions {
     /// called with the current image after every iteration (live previews, convergence
     /// measurements); the image is formed only when this is set
     pub on_image: Option<ImageHook>,
+    /// the iterations to render (all of them by default); other shards need the global
+    /// radius schedule
+    pub shard: state::Shard,
+    /// where and how often to save the state
+    pub checkpoint: Option<CheckpointSpec>,
+    /// the state to continue from
+    pub resume: Option<std::sync::Arc<state::Checkpoint>>,
+    /// the scene's identity, recorded in checkpoints and checked on resume
+    pub identity: state::Identity,
+}
+
+/// `--checkpoint FILE --checkpoint-every N`.
+#[derive(Clone, Debug)]
+pub struct CheckpointSpec {
+    /// the file (written atomically)
+    pub path: PathBuf,
+    /// also every this many iterations (0: only at the end, at the time limit or a stop)
+    pub every: u32,
 }
 
 /// The image after an iteration, as given to [`RenderOptions::on_image`].
@@ -300,6 +319,21 @@ impl TiledPixels {
         TiledPixels { bounds, tiles }
     }
 
+    /// Reorder row-major values of the bounds into tile order.
+    pub fn from_row_major<T: Copy + Default>(&self, values: &[T]) -> Vec<T> {
+        let w = self.bounds.width();
+        let mut out = vec![T::default(); self.bounds.area()];
+        for t in &self.tiles {
+            for ty in 0..t.h {
+                for tx in 0..t.w {
+                    let src = (t.y0 - self.bounds.y0 + ty) * w + (t.x0 - self.bounds.x0 + tx);
+                    out[t.start + ty * t.w + tx] = values[src];
+                }
+            }
+        }
+        out
+    }
+
     /// Reorder tile-ordered values into row-major order of the bounds.
     pub fn to_row_major<T: Copy + Default>(&self, values: &[T]) -> Vec<T> {
         let w = self.bounds.width();
@@ -332,7 +366,9 @@ pub type Progress<'a> = &'a (dyn Fn(u32, u32, u64, Duration) + Sync);
 
 /// Render `scene` with SPPM. `stop` (Ctrl-C) and the time limit are polled inside the passes:
 /// the iteration running then is abandoned, and the image is that of the iterations done
-/// before it (none: no image is written and the report's image is empty).
+/// before it (none: no image is written and the report's image is empty). With
+/// `opts.resume` the render continues from a checkpoint; with `opts.checkpoint` it saves its
+/// state every so often and at the end; `opts.shard` renders only some iterations.
 pub fn render(
     scene: &Scene,
     settings: &SppmSettings,
@@ -342,54 +378,108 @@ pub fn render(
 ) -> Result<RenderReport, RenderError> {
     check_renderable(scene, settings)?;
     let mut sppm = driver::Sppm::new(scene, settings, opts)?;
+    if let Some(ck) = &opts.resume {
+        sppm.restore(ck).map_err(RenderError::Scene)?;
+    }
     let abort = driver::Abort {
         stop,
         deadline: opts.time_limit.map(|l| sppm.start + l),
     };
-    let n_iter = settings.iterations;
+    let total = opts.shard.len(settings.iterations);
+    let mut written = None;
     let mut image = Vec::new();
-    for iter in 0..n_iter {
-        if abort.now() || !sppm.iterate(iter, &abort) {
-            // Abandoned: the state is that of `iter` iterations, not yet written.
-            if iter > 0 {
-                image = sppm.image();
-                sppm.write(&image)?;
+    if sppm.prepare(&abort) {
+        let todo = opts.shard.iterations(settings.iterations);
+        for iter in todo.skip(sppm.report.iterations as usize) {
+            if abort.now() || !sppm.iterate(iter, &abort) {
+                break;
             }
-            break;
-        }
-        let t = Instant::now();
-        let last = iter + 1 == n_iter || abort.now();
-        let due = settings.write_frequency > 0 && (iter + 1) % settings.write_frequency == 0;
-        if due || last || opts.on_image.is_some() {
-            let img = sppm.image();
-            if let Some(hook) = &opts.on_image {
-                let b = scene.film.pixel_bounds();
-                (hook.0)(&IterationImage {
-                    iteration: iter + 1,
-                    width: b.width(),
-                    height: b.height(),
-                    pixels: &img,
-                    elapsed: sppm.start.elapsed(),
-                });
-            }
-            if due || last {
-                sppm.write(&img)?;
+            let done = sppm.report.iterations;
+            let last = done == total || abort.now();
+            let t = Instant::now();
+            image = after_iteration(&mut sppm, scene, settings, opts, last, &mut written)?;
+            sppm.report.times.write += t.elapsed();
+            if let Some(p) = progress {
+                p(
+                    done,
+                    total,
+                    sppm.report.photons_emitted,
+                    sppm.start.elapsed(),
+                );
             }
             if last {
-                image = img;
+                break;
             }
         }
-        sppm.report.times.write += t.elapsed();
-        if let Some(p) = progress {
-            let r = &sppm.report;
-            p(iter + 1, n_iter, r.photons_emitted, sppm.start.elapsed());
-        }
-        if last {
-            break;
-        }
     }
-    sppm.report.stopped_early = sppm.report.iterations < n_iter;
-    Ok(sppm.finish(image))
+    let done = sppm.report.iterations;
+    if done > 0 && written != Some(done) {
+        // Stopped mid-iteration, or resumed from a finished checkpoint.
+        image = sppm.image();
+        sppm.write(&image)?;
+    }
+    if let Some(c) = &opts.checkpoint {
+        save_checkpoint(&sppm, &c.path, &image)?;
+    }
+    sppm.report.stopped_early = done < total;
+    Ok(sppm.finish(if done > 0 { image } else { Vec::new() }))
+}
+
+/// §4.5 after a completed iteration: the image for the hook, the image files when due, and
+/// the checkpoint when due. Returns the image if it was formed.
+fn after_iteration(
+    sppm: &mut driver::Sppm<'_>,
+    scene: &Scene,
+    settings: &SppmSettings,
+    opts: &RenderOptions,
+    last: bool,
+    written: &mut Option<u32>,
+) -> Result<Vec<Rgb>, RenderError> {
+    let done = sppm.report.iterations;
+    let due = settings.write_frequency > 0 && done.is_multiple_of(settings.write_frequency);
+    let checkpoint_due = opts
+        .checkpoint
+        .as_ref()
+        .is_some_and(|c| c.every > 0 && done.is_multiple_of(c.every) && !last);
+    if !(due || last || checkpoint_due || opts.on_image.is_some()) {
+        return Ok(Vec::new());
+    }
+    let img = sppm.image();
+    if let Some(hook) = &opts.on_image {
+        let b = scene.film.pixel_bounds();
+        (hook.0)(&IterationImage {
+            iteration: done,
+            width: b.width(),
+            height: b.height(),
+            pixels: &img,
+            elapsed: sppm.start.elapsed(),
+        });
+    }
+    if due || last {
+        sppm.write(&img)?;
+        *written = Some(done);
+    }
+    if checkpoint_due {
+        let c = opts.checkpoint.as_ref().expect("checked above");
+        save_checkpoint(sppm, &c.path, &img)?;
+    }
+    Ok(img)
+}
+
+/// Writes the state with `preview` (the current image, or nothing yet) to `path`.
+fn save_checkpoint(
+    sppm: &driver::Sppm<'_>,
+    path: &std::path::Path,
+    preview: &[Rgb],
+) -> Result<(), RenderError> {
+    let ck = sppm.checkpoint();
+    let preview = if preview.is_empty() {
+        let (w, h) = ck.size();
+        vec![Rgb::BLACK; w * h]
+    } else {
+        preview.to_vec()
+    };
+    state::write(path, &ck, &preview).map_err(RenderError::Output)
 }
 
 /// What makes a scene unrenderable with SPPM, found before any work is done.

@@ -140,6 +140,19 @@ impl PhotonLights {
     /// Adds an iteration's tallies and prepares the next iteration's distribution.
     pub fn update(&mut self, iteration: &LightTally) {
         self.total.add(iteration);
+        self.follow_tallies();
+    }
+
+    /// The state of a checkpoint: everything tallied so far (the distribution follows).
+    pub fn restore(&mut self, total: LightTally) {
+        self.total = total;
+        let w = self.selection.clone();
+        self.set(&w);
+        self.follow_tallies();
+    }
+
+    /// The distribution of the tallies so far (unchanged while they say nothing).
+    fn follow_tallies(&mut self) {
         if !self.adapts() {
             return;
         }

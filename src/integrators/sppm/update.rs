@@ -8,7 +8,7 @@ use crate::spectrum::Rgb;
 pub const GAMMA: f32 = 2.0 / 3.0;
 
 /// Accumulated photon statistics of one pixel.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PixelStats {
     /// current gather radius r
     pub radius: f32,

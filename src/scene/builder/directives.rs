@@ -13,6 +13,13 @@ use std::path::Path;
 use std::rc::Rc;
 
 impl ParserTarget for Builder {
+    fn sources(&mut self, texts: &[&str]) {
+        for t in texts {
+            self.source_hash =
+                crate::integrators::sppm::state::fnv1a(self.source_hash, t.as_bytes());
+        }
+    }
+
     fn directive(&mut self, d: Directive, loc: &Loc, dir: &Path) -> Result<(), SceneError> {
         if self.world_ended {
             return Err(err(loc, "directive after WorldEnd"));

@@ -111,6 +111,8 @@ pub struct Builder {
     camera_motion: Option<AnimatedTransform>,
     /// where each light of `lights` was declared (for errors about its power)
     light_locs: Vec<Loc>,
+    /// FNV-1a 64 of the texts of the scene files parsed (with their includes)
+    pub(crate) source_hash: u64,
     /// subsurface profile tables by (g, η) bits
     bssrdf_tables: HashMap<(u32, u32), Arc<crate::bssrdf::BssrdfTable>>,
 }
@@ -165,6 +167,7 @@ impl Builder {
             camera_motion: None,
             bssrdf_tables: HashMap::new(),
             light_locs: Vec::new(),
+            source_hash: crate::integrators::sppm::state::FNV_START,
         }
     }
 

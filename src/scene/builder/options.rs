@@ -5,6 +5,7 @@ use super::{err, Block, Builder, OptionDesc};
 use crate::camera::{Camera, Projection};
 use crate::film::FilmSettings;
 use crate::geometry::{Bounds3, Transform, Vec3};
+use crate::integrators::RadiusSchedule;
 use crate::integrators::{IntegratorSettings, SppmSettings};
 use crate::scene::error::SceneError;
 use crate::scene::params::ParamSet;
@@ -50,6 +51,7 @@ impl Builder {
             sampler,
             filter,
             needs_differentials,
+            source_hash: self.source_hash,
             has_motion,
             warnings: self.warnings,
         })
@@ -177,6 +179,13 @@ impl Builder {
             if h > 0.0 {
                 fov = 2.0 * h;
             }
+        }
+        let in_range = fov > 0.0 && fov < 180.0;
+        let declared_perspective = desc.as_ref().is_none_or(|d| d.ty == "perspective");
+        if !declared_perspective && !in_range {
+            // An unknown camera type's parameters are not perspective's (the fallback was
+            // warned about): keep the default field of view.
+            fov = 90.0;
         }
         if matches!(projection, Projection::Perspective) && !(fov > 0.0 && fov < 180.0) {
             let l = ps
@@ -418,6 +427,16 @@ impl Builder {
         };
         s.adaptive_lights = ps.bool_or("adaptivelights", true)?;
         s.light_strategy = light_strategy(i)?;
+        s.radius_schedule = match ps.string_or("radiusschedule", "perpixel")?.as_str() {
+            "perpixel" => RadiusSchedule::PerPixel,
+            "global" => RadiusSchedule::Global,
+            other => {
+                return Err(err(
+                    ps.loc_of("radiusschedule").unwrap_or(&i.loc),
+                    format!("unknown radiusschedule \"{other}\": expected perpixel or global"),
+                ))
+            }
+        };
         s.radius = ps.float_or("radius", 1.0)?;
         if !(s.radius > 0.0) || !s.radius.is_finite() {
             return Err(err(

@@ -1,0 +1,406 @@
+//! Checkpoints, resume, shards and merge, as child processes: a resumed render equals one
+//! that ran straight through, bit for bit, whatever the stop points and thread counts; the
+//! global schedule's shards merge, in any order, into exactly the single-process image; and
+//! every wrong part or checkpoint is refused with a message, changing nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+
+fn exe() -> &'static str {
+    env!("CARGO_BIN_EXE_caustica")
+}
+
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> TempDir {
+        static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let d =
+            std::env::temp_dir().join(format!("caustica-ckpt-{tag}-{}-{n}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        TempDir(d)
+    }
+    fn path(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+    fn arg(&self, name: &str) -> String {
+        self.path(name).display().to_string()
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A diffuse room with a glossy sphere and two lights (so the adaptive light choice has
+/// state to carry over).
+fn write_scene(dir: &TempDir, name: &str, intensity: f32) -> PathBuf {
+    let text = format!(
+        r#"
+LookAt 0 2 5  0 0.5 0  0 1 0
+Camera "perspective" "float fov" [ 45 ]
+Film "image" "integer xresolution" [ 40 ] "integer yresolution" [ 32 ]
+Integrator "sppm" "integer numiterations" [ 16 ] "integer photonsperiteration" [ 400000 ]
+    "float radius" [ 0.15 ]
+WorldBegin
+LightSource "point" "point from" [ 1 3 1 ] "rgb I" [ {intensity} {intensity} {intensity} ]
+LightSource "spot" "point from" [ -2 3 2 ] "point to" [ 0 0 0 ] "rgb I" [ 20 20 20 ]
+Material "matte" "rgb Kd" [ 0.6 0.6 0.6 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ]
+  "point P" [ -5 0 -5  -5 0 5  5 0 5  5 0 -5 ]
+Material "plastic" "rgb Kd" [ 0.2 0.3 0.6 ] "float roughness" 0.05
+Shape "sphere" "float radius" [ 0.6 ]
+WorldEnd
+"#
+    );
+    let p = dir.path(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(exe())
+        .args(args)
+        .stdout(Stdio::null())
+        .output()
+        .unwrap()
+}
+
+fn ok(o: &Output) {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn fails_with(o: &Output, needle: &str) {
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains(needle), "{needle:?} not in: {e}");
+}
+
+fn bytes(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap()
+}
+
+fn stats_iterations(p: &Path) -> (u64, bool) {
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+    (
+        v["iterations_completed"].as_u64().unwrap(),
+        v["stopped_early"].as_bool().unwrap(),
+    )
+}
+
+/// Resumes `checkpoint` with a short time limit until the render is complete; returns the
+/// number of segments. Threads alternate between 1 and 2.
+fn resume_until_done(dir: &TempDir, checkpoint: &str, limit: &str) -> usize {
+    let stats = dir.arg("seg.json");
+    for segment in 1..40 {
+        let threads = if segment % 2 == 0 { "1" } else { "2" };
+        let o = run(&[
+            "--quiet",
+            "--resume",
+            checkpoint,
+            "--time-limit",
+            limit,
+            "--nthreads",
+            threads,
+            "--stats",
+            &stats,
+        ]);
+        ok(&o);
+        if !stats_iterations(Path::new(&stats)).1 {
+            return segment;
+        }
+    }
+    panic!("the render never completed");
+}
+
+#[test]
+fn a_resumed_render_equals_one_run_straight_through() {
+    let dir = TempDir::new("resume");
+    let scene = write_scene(&dir, "scene.pbrt", 10.0);
+    let s = scene.to_str().unwrap();
+    for schedule in ["perpixel", "global"] {
+        let straight = dir.arg(&format!("straight-{schedule}.pfm"));
+        ok(&run(&[
+            s,
+            "--quiet",
+            "--radius-schedule",
+            schedule,
+            "--outfile",
+            &straight,
+        ]));
+        // Stopped by a time limit inside iterations, several times, then resumed.
+        let resumed = dir.arg(&format!("resumed-{schedule}.pfm"));
+        let ck = dir.arg(&format!("{schedule}.ckpt.exr"));
+        let o = run(&[
+            s,
+            "--quiet",
+            "--radius-schedule",
+            schedule,
+            "--outfile",
+            &resumed,
+            "--checkpoint",
+            &ck,
+            "--time-limit",
+            "0.25",
+            "--nthreads",
+            "1",
+        ]);
+        // Not one iteration may have completed: then there is no image yet, only the state.
+        assert!(matches!(o.status.code(), Some(0 | 1)), "{o:?}");
+        assert!(Path::new(&ck).exists());
+        let segments = resume_until_done(&dir, &ck, "0.3");
+        assert!(
+            segments >= 2,
+            "{schedule}: the stops did not interrupt the render"
+        );
+        assert!(
+            bytes(Path::new(&straight)) == bytes(Path::new(&resumed)),
+            "{schedule}: the resumed image differs from the straight one"
+        );
+    }
+}
+
+#[test]
+fn an_interrupted_render_resumes_exactly() {
+    let dir = TempDir::new("sigint");
+    let scene = write_scene(&dir, "scene.pbrt", 10.0);
+    let s = scene.to_str().unwrap();
+    let straight = dir.arg("straight.exr");
+    ok(&run(&[
+        s,
+        "--quiet",
+        "--iterations",
+        "100",
+        "--photons",
+        "60000",
+        "--outfile",
+        &straight,
+    ]));
+    let out = dir.arg("out.exr");
+    let ck = dir.arg("state.exr");
+    let child = Command::new(exe())
+        .args([
+            s,
+            "--quiet",
+            "--iterations",
+            "100",
+            "--photons",
+            "60000",
+            "--outfile",
+            &out,
+            "--checkpoint",
+            &ck,
+        ])
+        .args(["--checkpoint-every", "4"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    ok(&run(&["--quiet", "--resume", &ck]));
+    assert!(bytes(Path::new(&straight)) == bytes(Path::new(&out)));
+    // The checkpoint is an EXR any viewer opens: its R, G, B preview is the image.
+    let preview = caustica::imageio::read_image(Path::new(&ck)).unwrap().image;
+    let image = caustica::imageio::read_image(Path::new(&out))
+        .unwrap()
+        .image;
+    assert_eq!((preview.width, preview.height), (image.width, image.height));
+    for (p, q) in preview.pixels.iter().zip(&image.pixels) {
+        for c in 0..3 {
+            assert!(
+                (p[c] - q[c]).abs() <= 1e-3 * q[c].abs() + 1e-4,
+                "{p:?} {q:?}"
+            );
+        }
+    }
+}
+
+fn render_shards(dir: &TempDir, scene: &str, n: u32, tag: &str) -> Vec<String> {
+    (0..n)
+        .map(|k| {
+            let part = dir.arg(&format!("{tag}-part{k}.exr"));
+            let threads = if k % 2 == 0 { "1" } else { "2" };
+            ok(&run(&[
+                scene,
+                "--quiet",
+                "--radius-schedule",
+                "global",
+                "--shard",
+                &format!("{k}/{n}"),
+                "--checkpoint",
+                &part,
+                "--nthreads",
+                threads,
+                "--outfile",
+                &dir.arg(&format!("{tag}-shard{k}.pfm")),
+            ]));
+            part
+        })
+        .collect()
+}
+
+#[test]
+fn shards_merge_in_any_order_into_the_single_process_image() {
+    let dir = TempDir::new("shards");
+    let scene = write_scene(&dir, "scene.pbrt", 10.0);
+    let s = scene.to_str().unwrap();
+    let single = dir.arg("single.pfm");
+    ok(&run(&[
+        s,
+        "--quiet",
+        "--radius-schedule",
+        "global",
+        "--outfile",
+        &single,
+    ]));
+    let parts = render_shards(&dir, s, 3, "a");
+    for (i, order) in [[0usize, 1, 2], [2, 0, 1], [1, 2, 0]].iter().enumerate() {
+        let merged = dir.arg(&format!("merged{i}.pfm"));
+        let mut args = vec!["merge"];
+        args.extend(order.iter().map(|&k| parts[k].as_str()));
+        args.extend(["--outfile", &merged]);
+        ok(&run(&args));
+        assert!(
+            bytes(Path::new(&single)) == bytes(Path::new(&merged)),
+            "merge in order {order:?} differs from the single-process image"
+        );
+    }
+    // A shard's own image is an unbiased estimate too: same mean, within its noise.
+    let whole = caustica::imageio::read_image(Path::new(&single))
+        .unwrap()
+        .image;
+    let one = caustica::imageio::read_image(&dir.path("a-shard1.pfm"))
+        .unwrap()
+        .image;
+    let mean = |im: &caustica::imageio::RgbImage| {
+        im.pixels.iter().map(|p| p[1] as f64).sum::<f64>() / im.pixels.len() as f64
+    };
+    assert!((mean(&one) - mean(&whole)).abs() < 0.05 * mean(&whole));
+}
+
+#[test]
+fn wrong_parts_and_checkpoints_are_refused_and_change_nothing() {
+    let dir = TempDir::new("refuse");
+    let scene = write_scene(&dir, "scene.pbrt", 10.0);
+    let s = scene.to_str().unwrap();
+    let parts = render_shards(&dir, s, 3, "a");
+    let out = dir.path("out.pfm");
+    std::fs::write(&out, b"keep me").unwrap();
+    let o = out.to_str().unwrap();
+    fails_with(
+        &run(&["merge", &parts[0], &parts[2], "--outfile", o]),
+        "missing shards: 1/3",
+    );
+    fails_with(
+        &run(&[
+            "merge",
+            &parts[0],
+            &parts[1],
+            &parts[1],
+            &parts[2],
+            "--outfile",
+            o,
+        ]),
+        "both shard 1/3",
+    );
+    // A part of another scene (a brighter light), and of another shard count.
+    let other_scene = write_scene(&dir, "other.pbrt", 11.0);
+    let other = render_shards(&dir, other_scene.to_str().unwrap(), 3, "b");
+    fails_with(
+        &run(&["merge", &parts[0], &other[1], &parts[2], "--outfile", o]),
+        "different renders",
+    );
+    let two = render_shards(&dir, s, 2, "c");
+    fails_with(
+        &run(&["merge", &parts[0], &two[1], "--outfile", o]),
+        "different renders",
+    );
+    // An incomplete part: stopped at once by its time limit.
+    let partial = dir.arg("partial.exr");
+    let r = run(&[
+        s,
+        "--quiet",
+        "--radius-schedule",
+        "global",
+        "--shard",
+        "1/3",
+        "--checkpoint",
+        &partial,
+        "--time-limit",
+        "0",
+        "--outfile",
+        &dir.arg("p.pfm"),
+    ]);
+    assert_eq!(r.status.code(), Some(1));
+    fails_with(
+        &run(&["merge", &parts[0], &partial, &parts[2], "--outfile", o]),
+        "incomplete",
+    );
+    // Damaged and foreign files.
+    let truncated = dir.path("truncated.exr");
+    let b = bytes(Path::new(&parts[0]));
+    std::fs::write(&truncated, &b[..b.len() / 2]).unwrap();
+    let t = truncated.to_str().unwrap();
+    fails_with(
+        &run(&["merge", t, &parts[1], &parts[2], "--outfile", o]),
+        "truncated.exr",
+    );
+    let plain = dir.arg("plain.exr");
+    ok(&run(&[
+        s,
+        "--quiet",
+        "--iterations",
+        "1",
+        "--outfile",
+        &plain,
+    ]));
+    fails_with(&run(&["--resume", &plain]), "not a Caustica checkpoint");
+    fails_with(&run(&["--resume", t]), "truncated.exr");
+    // Per-pixel state cannot be sharded, nor merged.
+    fails_with(
+        &run(&[s, "--quiet", "--shard", "0/2", "--outfile", o]),
+        "global radius schedule",
+    );
+    assert_eq!(
+        bytes(&out),
+        b"keep me",
+        "a refused merge or render touched the output"
+    );
+    // A resume after the scene changed.
+    let ck = dir.arg("state.exr");
+    let img = dir.arg("img.pfm");
+    ok(&run(&[
+        s,
+        "--quiet",
+        "--iterations",
+        "2",
+        "--checkpoint",
+        &ck,
+        "--outfile",
+        &img,
+    ]));
+    let before = bytes(Path::new(&img));
+    let text = std::fs::read_to_string(&scene)
+        .unwrap()
+        .replace("0.6 0.6 0.6", "0.5 0.6 0.6");
+    std::fs::write(&scene, text).unwrap();
+    fails_with(
+        &run(&["--quiet", "--resume", &ck, "--iterations", "4"]),
+        "other scene files",
+    );
+    assert_eq!(bytes(Path::new(&img)), before);
+}
