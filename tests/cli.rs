@@ -514,15 +514,22 @@ fn help_lists_the_new_flags_and_subcommands() {
         "--display-server",
         "--reference",
         "--convergence-plot",
+        "--seed",
+        "--checkpoint",
+        "--checkpoint-every",
+        "--resume",
+        "--shard",
+        "--radius-schedule",
         "diff",
         "plot",
         "info",
+        "merge",
         "completions",
         "--version",
     ] {
         assert!(h.contains(word), "--help does not mention {word}: {h}");
     }
-    for sub in ["diff", "plot", "info", "completions"] {
+    for sub in ["diff", "plot", "info", "merge", "completions"] {
         let out = run_ok(Command::new(exe()).args([sub, "--help"]));
         assert!(!out.stdout.is_empty(), "{sub} --help printed nothing");
     }
