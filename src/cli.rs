@@ -89,6 +89,7 @@ fn resume_context(cli: Cli, argv: &[OsString]) -> Result<(Cli, render::Context),
         let context = render::Context {
             command_line: text,
             resume: None,
+            on_progress: None,
         };
         return Ok((cli, context));
     };
@@ -117,6 +118,7 @@ fn resume_context(cli: Cli, argv: &[OsString]) -> Result<(Cli, render::Context),
     let context = render::Context {
         command_line: recorded,
         resume: Some(std::sync::Arc::new(ck)),
+        on_progress: None,
     };
     Ok((c, context))
 }

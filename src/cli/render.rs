@@ -167,12 +167,41 @@ pub fn check_writable(path: &Path, what: &str) -> Result<(), String> {
 
 /// What a render needs beyond its arguments: the command line as given (recorded in
 /// checkpoints) and the checkpoint to resume from.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Default)]
 pub struct Context {
     /// the arguments as given (without the program name)
     pub command_line: Vec<String>,
     /// `--resume`'s checkpoint, read and checked for format
     pub resume: Option<Arc<sppm::state::Checkpoint>>,
+    /// also told of every SPPM iteration: (done, total, photons, elapsed)
+    pub on_progress: Option<ProgressHook>,
+}
+
+/// A callback for the progress of SPPM iterations.
+pub type ProgressHook = Arc<dyn Fn(u32, u32, u64, std::time::Duration) + Send + Sync>;
+
+/// A render's result: the report, the settings in use and whether the path tracer ran.
+pub type Rendered = (RenderReport, Settings, bool);
+
+/// Renders `scene` as `args` say with the CLI's settings and writes nothing (`outfile`,
+/// `stats` and the preview flags are ignored): the entry of the Python module, so that its
+/// images are the CLI's, bit for bit.
+pub fn render_in_memory(
+    scene: &Scene,
+    args: &RenderArgs,
+    context: &Context,
+    stop: &AtomicBool,
+) -> Result<Rendered, sppm::RenderError> {
+    let progress = Progress::new(true);
+    render(
+        scene,
+        args,
+        context,
+        &[],
+        &Watchers::default(),
+        &progress,
+        stop,
+    )
 }
 
 /// Renders as the command line says; returns the exit status.
@@ -225,8 +254,7 @@ pub fn run(args: &RenderArgs, context: &Context) -> i32 {
     }
 }
 
-/// A render's result: the report, the settings in use and whether the path tracer ran.
-type RunResult = Result<(RenderReport, Settings, bool), sppm::RenderError>;
+type RunResult = Result<Rendered, sppm::RenderError>;
 
 fn render(
     scene: &Scene,
@@ -293,7 +321,7 @@ fn render(
     if use_path {
         run_path(scene, args, &opts, stop).map(|(r, s)| (r, s, true))
     } else {
-        run_sppm(scene, args, &opts, stop, progress).map(|(r, s)| (r, s, false))
+        run_sppm(scene, args, context, &opts, stop, progress).map(|(r, s)| (r, s, false))
     }
 }
 
@@ -343,6 +371,7 @@ fn sppm_settings(scene: &Scene, args: &RenderArgs) -> crate::integrators::SppmSe
 fn run_sppm(
     scene: &Scene,
     args: &RenderArgs,
+    context: &Context,
     opts: &RenderOptions,
     stop: &AtomicBool,
     progress: &Progress,
@@ -352,6 +381,9 @@ fn run_sppm(
         eprintln!("  sppm: {settings:?}");
     }
     let show = |done: u32, total: u32, photons: u64, elapsed: std::time::Duration| {
+        if let Some(hook) = &context.on_progress {
+            hook(done, total, photons, elapsed);
+        }
         progress.update(done, total, photons, elapsed)
     };
     let report = sppm::render(scene, &settings, opts, Some(stop), Some(&show))?;
