@@ -406,3 +406,47 @@ fn a_stop_mid_iteration_gives_exactly_the_image_of_the_completed_iterations() {
     let reference = assert_finite_image(&o, &full);
     assert!(img.pixels == reference.pixels, "the stopped render differs");
 }
+
+#[test]
+fn a_stopped_path_tracer_gives_exactly_the_image_of_its_completed_passes() {
+    // Progressive passes of 1, 1, 2, 4, … samples: the time limit abandons the running
+    // pass, and the image must equal a render with the samples of the passes completed.
+    let dir = TempDir::new("path-partial");
+    let world =
+        format!("{LIGHT}\nShape \"sphere\"\nShape \"disk\" \"float height\" -1 \"float radius\" 3");
+    let s = scene(
+        &dir,
+        r#""integer xresolution" 64 "integer yresolution" 64"#,
+        "path",
+        &world,
+    );
+    let stats = dir.path("s.json");
+    let o = Command::new(exe())
+        .arg(&s)
+        .args(["--quiet", "--spp", "100000", "--time-limit", "1", "--stats"])
+        .arg(&stats)
+        .output()
+        .unwrap();
+    let img = assert_finite_image(&o, &dir.path("out.pfm"));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let done = v["iterations_completed"].as_u64().unwrap();
+    assert!(
+        v["stopped_early"] == true && (1..100000).contains(&done),
+        "{v}"
+    );
+    let full = dir.path("full.pfm");
+    let o = Command::new(exe())
+        .arg(&s)
+        .args(["--quiet", "--spp"])
+        .arg(done.to_string())
+        .arg("--outfile")
+        .arg(&full)
+        .output()
+        .unwrap();
+    let reference = assert_finite_image(&o, &full);
+    assert!(
+        img.pixels == reference.pixels,
+        "the stopped path-traced image differs"
+    );
+}

@@ -23,7 +23,7 @@ use crate::sampling::samplers::Sampler;
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// How direct lighting chooses a light.
@@ -300,8 +300,139 @@ fn leave_object(
     })
 }
 
+/// A pixel's weighted samples so far.
+#[derive(Clone, Copy, Debug, Default)]
+struct PixelSum {
+    /// Σ w L
+    sum: Rgb,
+    /// Σ w
+    w: f64,
+}
+
+impl PixelSum {
+    fn value(&self) -> Rgb {
+        if self.w != 0.0 {
+            self.sum / self.w as f32
+        } else {
+            Rgb::BLACK
+        }
+    }
+}
+
+/// What tracing a pixel's samples needs.
+struct TileTracer<'a> {
+    scene: &'a Scene,
+    settings: &'a PathSettings,
+    lights: &'a LightSampler,
+    sampler: &'a Sampler,
+    filter: &'a FilterSampler,
+    diff_scale: f32,
+    max_lum: f32,
+    non_finite: &'a std::sync::atomic::AtomicU64,
+}
+
+impl TileTracer<'_> {
+    /// Adds samples `range` of pixel (px, py) to `acc`, in sample order.
+    fn samples(
+        &self,
+        s: &mut Sampler,
+        px: usize,
+        py: usize,
+        range: std::ops::Range<u32>,
+        acc: &mut PixelSum,
+    ) {
+        let scene = self.scene;
+        for i in range {
+            s.start_pixel_sample([px as i32, py as i32], i);
+            let u = s.get_pixel_2d();
+            let (offset, w) = self.filter.sample(u);
+            // The time sample (pbrt-v3's order: film, time, lens) only when something
+            // moves, so that static images keep their samples.
+            let time = scene.has_motion.then(|| scene.camera.time(s.get_1d()));
+            let lens = if scene.camera.lens_radius > 0.0 {
+                s.get_2d()
+            } else {
+                [0.5, 0.5]
+            };
+            let p_film = vec2(px as f32 + 0.5 + offset[0], py as f32 + 0.5 + offset[1]);
+            let mut l = if scene.needs_differentials {
+                let mut cr = scene.camera.generate_ray(p_film, lens);
+                if let Some(t) = time {
+                    cr = scene.camera.retime_all(cr, t);
+                }
+                let diffs = Some((&cr, self.diff_scale));
+                li(scene, self.settings, self.lights, cr.ray, s, diffs)
+            } else {
+                let mut ray = scene.camera.generate_ray_main(p_film, lens);
+                if let Some(t) = time {
+                    ray = scene.camera.retime(ray, t);
+                }
+                li(scene, self.settings, self.lights, ray, s, None)
+            };
+            // The last guard: a non-finite sample is dropped and counted.
+            if !l.is_finite() {
+                self.non_finite.fetch_add(1, Ordering::Relaxed);
+                continue;
+            }
+            let y = l.luminance();
+            if y > self.max_lum {
+                l *= self.max_lum / y;
+            }
+            acc.sum += l * w;
+            acc.w += w as f64;
+        }
+    }
+}
+
+/// One pass: samples `range` of every pixel, added to a copy of `sums` in `next`, in
+/// parallel over tiles. False (and `next` partly written) if `abort` said stop.
+fn render_pass(
+    t: &TileTracer<'_>,
+    layout: &TiledPixels,
+    sums: &[PixelSum],
+    next: &mut [PixelSum],
+    range: std::ops::Range<u32>,
+    abort: &(dyn Fn() -> bool + Sync),
+) -> bool {
+    let stopped = AtomicBool::new(false);
+    let mut rest: &mut [PixelSum] = next;
+    let mut chunks = Vec::with_capacity(layout.tiles.len());
+    for tile in &layout.tiles {
+        let (a, b) = rest.split_at_mut(tile.w * tile.h);
+        chunks.push((tile, a));
+        rest = b;
+    }
+    chunks.into_par_iter().for_each(|(tile, out)| {
+        if stopped.load(Ordering::Relaxed) || abort() {
+            stopped.store(true, Ordering::Relaxed);
+            return;
+        }
+        let _flush = crate::integrators::fpenv::FlushDenormals::new();
+        let mut s = t.sampler.clone();
+        out.copy_from_slice(&sums[tile.start..tile.start + tile.w * tile.h]);
+        for ty in 0..tile.h {
+            for tx in 0..tile.w {
+                let acc = &mut out[ty * tile.w + tx];
+                t.samples(&mut s, tile.x0 + tx, tile.y0 + ty, range.clone(), acc);
+            }
+        }
+    });
+    !stopped.load(Ordering::Relaxed)
+}
+
+/// The image of `sums`, row-major, film scale applied.
+fn pass_image(layout: &TiledPixels, sums: &[PixelSum], scale: f32) -> Vec<Rgb> {
+    let values: Vec<Rgb> = sums.iter().map(|p| p.value()).collect();
+    layout
+        .to_row_major(&values)
+        .into_iter()
+        .map(|c| c * scale)
+        .collect()
+}
+
 /// Render with the path tracer: `spp` samples per pixel with `sampler` (cloned per tile),
-/// filter `filter`. Stops between tiles when `stop` is set or the time limit passes.
+/// filter `filter`, in progressive passes; a stop (`stop`, the time limit) abandons the
+/// running pass and the image is that of the passes completed (none: an empty image).
 pub fn render(
     scene: &Scene,
     settings: &PathSettings,
@@ -322,118 +453,66 @@ pub fn render(
         bounds.width(),
         bounds.height()
     );
-    // Twice: the tiles' pixels, then the row-major image.
+    // The sums, the next pass's copy of them, and the row-major image.
     crate::memory::check(
         bounds.area() as u128,
-        2 * std::mem::size_of::<Rgb>() as u128,
+        (2 * std::mem::size_of::<PixelSum>() + std::mem::size_of::<Rgb>()) as u128,
         &what,
     )
     .map_err(RenderError::Scene)?;
-    let mut pixels =
-        crate::memory::try_filled(bounds.area(), Rgb::BLACK, &what).map_err(RenderError::Scene)?;
-    let done_tiles = AtomicU32::new(0);
+    // Sums of weighted samples per pixel (tile order), and the next pass's copy of them.
+    let mut sums = crate::memory::try_filled(bounds.area(), PixelSum::default(), &what)
+        .map_err(RenderError::Scene)?;
+    let mut next = sums.clone();
     let stopped = AtomicBool::new(false);
     let non_finite = std::sync::atomic::AtomicU64::new(0);
-    {
-        let mut rest: &mut [Rgb] = &mut pixels;
-        let mut chunks = Vec::with_capacity(layout.tiles.len());
-        for t in &layout.tiles {
-            let (a, b) = rest.split_at_mut(t.w * t.h);
-            chunks.push((t, a));
-            rest = b;
-        }
-        chunks.into_par_iter().for_each(|(tile, out)| {
-            let out_of_time = opts
-                .time_limit
-                .map(|l| start.elapsed() >= l)
-                .unwrap_or(false);
-            if out_of_time || stop.map(|s| s.load(Ordering::Relaxed)).unwrap_or(false) {
-                stopped.store(true, Ordering::Relaxed);
-                return;
-            }
-            let _flush = crate::integrators::fpenv::FlushDenormals::new();
-            let mut s = sampler.clone();
-            for ty in 0..tile.h {
-                for tx in 0..tile.w {
-                    let (px, py) = (tile.x0 + tx, tile.y0 + ty);
-                    let mut sum = Rgb::BLACK;
-                    let mut wsum = 0.0f64;
-                    for i in 0..spp {
-                        s.start_pixel_sample([px as i32, py as i32], i);
-                        let u = s.get_pixel_2d();
-                        let (offset, w) = filter.sample(u);
-                        // The time sample (pbrt-v3's order: film, time, lens) only when
-                        // something moves, so that static images keep their samples.
-                        let time = scene.has_motion.then(|| scene.camera.time(s.get_1d()));
-                        let lens = if scene.camera.lens_radius > 0.0 {
-                            s.get_2d()
-                        } else {
-                            [0.5, 0.5]
-                        };
-                        let p_film = vec2(px as f32 + 0.5 + offset[0], py as f32 + 0.5 + offset[1]);
-                        let mut l = if scene.needs_differentials {
-                            let mut cr = scene.camera.generate_ray(p_film, lens);
-                            if let Some(t) = time {
-                                cr = scene.camera.retime_all(cr, t);
-                            }
-                            li(
-                                scene,
-                                settings,
-                                &lights,
-                                cr.ray,
-                                &mut s,
-                                Some((&cr, diff_scale)),
-                            )
-                        } else {
-                            let mut ray = scene.camera.generate_ray_main(p_film, lens);
-                            if let Some(t) = time {
-                                ray = scene.camera.retime(ray, t);
-                            }
-                            li(scene, settings, &lights, ray, &mut s, None)
-                        };
-                        // The last guard: a non-finite sample is dropped and counted.
-                        if !l.is_finite() {
-                            non_finite.fetch_add(1, Ordering::Relaxed);
-                            continue;
-                        }
-                        let y = l.luminance();
-                        if y > max_lum {
-                            l *= max_lum / y;
-                        }
-                        sum += l * w;
-                        wsum += w as f64;
-                    }
-                    out[ty * tile.w + tx] = if wsum != 0.0 {
-                        sum / wsum as f32
-                    } else {
-                        Rgb::BLACK
-                    };
-                }
-            }
-            done_tiles.fetch_add(1, Ordering::Relaxed);
-        });
-    }
-    let img: Vec<Rgb> = layout
-        .to_row_major(&pixels)
-        .into_iter()
-        .map(|c| c * scene.film.scale)
-        .collect();
-    let mut report = RenderReport {
-        iterations: spp,
-        stopped_early: stopped.load(Ordering::Relaxed),
-        width: bounds.width(),
-        height: bounds.height(),
-        ..Default::default()
+    let tracer = TileTracer {
+        scene,
+        settings,
+        lights: &lights,
+        sampler,
+        filter,
+        diff_scale,
+        max_lum,
+        non_finite: &non_finite,
     };
-    if let Some(hook) = &opts.on_image {
-        (hook.0)(&crate::integrators::sppm::IterationImage {
-            iteration: spp,
-            width: bounds.width(),
-            height: bounds.height(),
-            pixels: &img,
-            elapsed: start.elapsed(),
+    let mut done = 0u32;
+    let mut report = RenderReport::default();
+    // Progressive passes of 1, 1, 2, 4, … samples (at most 256): a stop abandons the running
+    // pass, and the image is that of the passes completed, with every pixel at the same count.
+    while done < spp {
+        let end = spp.min(done + done.clamp(1, 256));
+        let complete = render_pass(&tracer, &layout, &sums, &mut next, done..end, &|| {
+            opts.time_limit.is_some_and(|l| start.elapsed() >= l)
+                || stop.is_some_and(|s| s.load(Ordering::Relaxed))
         });
+        if !complete {
+            stopped.store(true, Ordering::Relaxed);
+            break;
+        }
+        std::mem::swap(&mut sums, &mut next);
+        done = end;
+        if let Some(hook) = &opts.on_image {
+            let img = pass_image(&layout, &sums, scene.film.scale);
+            (hook.0)(&crate::integrators::sppm::IterationImage {
+                iteration: done,
+                width: bounds.width(),
+                height: bounds.height(),
+                pixels: &img,
+                elapsed: start.elapsed(),
+            });
+        }
     }
+    report.iterations = done;
+    report.stopped_early = stopped.load(Ordering::Relaxed);
+    report.width = bounds.width();
+    report.height = bounds.height();
+    if done == 0 {
+        report.total = start.elapsed();
+        report.non_finite_samples = non_finite.load(Ordering::Relaxed);
+        return Ok(report);
+    }
+    let img = pass_image(&layout, &sums, scene.film.scale);
     for path in &opts.outputs {
         crate::film::write_pixels(path, bounds, &img, 1.0)
             .map_err(|e| RenderError::Output(e.message))?;
