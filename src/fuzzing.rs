@@ -162,7 +162,7 @@ const INTERESTING: [&[u8]; 14] = [
 ];
 
 /// A uniform integer in `0..n` (0 when `n` is 0).
-fn below(rng: &mut Rng, n: usize) -> usize {
+pub fn below(rng: &mut Rng, n: usize) -> usize {
     if n == 0 {
         0
     } else {

@@ -7,34 +7,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_caustica")
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let d =
-            std::env::temp_dir().join(format!("caustica-ckpt-{tag}-{}-{n}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        TempDir(d)
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-    fn arg(&self, name: &str) -> String {
-        self.path(name).display().to_string()
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+mod common;
+use common::child::{exe, TempDir};
 
 /// A diffuse room with a glossy sphere and two lights (so the adaptive light choice has
 /// state to carry over).
@@ -119,7 +93,7 @@ fn resume_until_done(dir: &TempDir, checkpoint: &str, limit: &str) -> usize {
 
 #[test]
 fn a_resumed_render_equals_one_run_straight_through() {
-    let dir = TempDir::new("resume");
+    let dir = TempDir::new("ckpt-resume");
     let scene = write_scene(&dir, "scene.pbrt", 10.0);
     let s = scene.to_str().unwrap();
     for schedule in ["perpixel", "global"] {
@@ -166,7 +140,7 @@ fn a_resumed_render_equals_one_run_straight_through() {
 
 #[test]
 fn an_interrupted_render_resumes_exactly() {
-    let dir = TempDir::new("sigint");
+    let dir = TempDir::new("ckpt-sigint");
     let scene = write_scene(&dir, "scene.pbrt", 10.0);
     let s = scene.to_str().unwrap();
     let straight = dir.arg("straight.exr");
@@ -255,7 +229,7 @@ fn render_shards(dir: &TempDir, scene: &str, n: u32, tag: &str) -> Vec<String> {
 
 #[test]
 fn shards_merge_in_any_order_into_the_single_process_image() {
-    let dir = TempDir::new("shards");
+    let dir = TempDir::new("ckpt-shards");
     let scene = write_scene(&dir, "scene.pbrt", 10.0);
     let s = scene.to_str().unwrap();
     let single = dir.arg("single.pfm");
@@ -294,7 +268,7 @@ fn shards_merge_in_any_order_into_the_single_process_image() {
 
 #[test]
 fn wrong_parts_and_checkpoints_are_refused_and_change_nothing() {
-    let dir = TempDir::new("refuse");
+    let dir = TempDir::new("ckpt-refuse");
     let scene = write_scene(&dir, "scene.pbrt", 10.0);
     let s = scene.to_str().unwrap();
     let parts = render_shards(&dir, s, 3, "a");

@@ -5,30 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_caustica")
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let d = std::env::temp_dir().join(format!("caustica-cli-{tag}-{}-{n}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        TempDir(d)
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+mod common;
+use common::child::{exe, TempDir};
 
 /// A small scene: a diffuse floor and sphere under a point light.
 fn write_scene(dir: &TempDir, iterations: u32, res: u32) -> PathBuf {
@@ -114,7 +92,7 @@ fn usage_errors_exit_2() {
 
 #[test]
 fn scene_errors_exit_1_with_a_located_message_and_no_image() {
-    let dir = TempDir::new("err");
+    let dir = TempDir::new("cli-err");
     let p = dir.path("bad.pbrt");
     std::fs::write(
         &p,
@@ -143,7 +121,7 @@ fn scene_errors_exit_1_with_a_located_message_and_no_image() {
 
 #[test]
 fn flags_override_the_scene() {
-    let dir = TempDir::new("flags");
+    let dir = TempDir::new("cli-flags");
     let scene = write_scene(&dir, 6, 24);
     let stats = dir.path("stats.json");
     let out_img = dir.path("img.pfm");
@@ -280,7 +258,7 @@ fn flags_override_the_scene() {
 
 #[test]
 fn nthreads_does_not_change_the_image() {
-    let dir = TempDir::new("threads");
+    let dir = TempDir::new("cli-threads");
     let scene = write_scene(&dir, 2, 20);
     let mut imgs = Vec::new();
     for n in ["1", "2"] {
@@ -299,7 +277,7 @@ fn nthreads_does_not_change_the_image() {
 
 #[test]
 fn time_limit_stops_in_time_with_a_valid_image() {
-    let dir = TempDir::new("time");
+    let dir = TempDir::new("cli-time");
     let scene = write_scene(&dir, 100_000, 48);
     let img = dir.path("t.pfm");
     let stats = dir.path("t.json");
@@ -329,7 +307,7 @@ fn time_limit_stops_in_time_with_a_valid_image() {
 
 #[test]
 fn sigint_finishes_the_iteration_writes_and_exits_130() {
-    let dir = TempDir::new("sigint");
+    let dir = TempDir::new("cli-sigint");
     let scene = write_scene(&dir, 100_000, 48);
     let img = dir.path("i.pfm");
     let child = Command::new(exe())
@@ -369,7 +347,7 @@ fn sigint_finishes_the_iteration_writes_and_exits_130() {
 
 #[test]
 fn integrator_flag_selects_the_path_tracer_and_spp() {
-    let dir = TempDir::new("path");
+    let dir = TempDir::new("cli-path");
     let scene = write_scene(&dir, 4, 16);
     let stats = dir.path("p.json");
     let out = Command::new(exe())
@@ -394,7 +372,7 @@ fn integrator_flag_selects_the_path_tracer_and_spp() {
 
 #[test]
 fn diff_reports_statistics_and_writes_a_false_colour_image() {
-    let dir = TempDir::new("diff");
+    let dir = TempDir::new("cli-diff");
     let a = dir.path("a.pfm");
     let b = dir.path("b.pfm");
     let mk = |v: f32| caustica::imageio::RgbImage {
@@ -458,7 +436,7 @@ fn diff_reports_statistics_and_writes_a_false_colour_image() {
 
 #[test]
 fn memory_stays_flat_over_iterations() {
-    let dir = TempDir::new("mem");
+    let dir = TempDir::new("cli-mem");
     let scene = write_scene(&dir, 1, 64);
     let peak = |iters: &str| -> f64 {
         let stats = dir.path(&format!("m{iters}.json"));
@@ -583,7 +561,7 @@ fn completions_are_generated_for_bash_zsh_and_fish() {
 
 #[test]
 fn progress_without_a_terminal_is_plain_lines() {
-    let dir = TempDir::new("plain");
+    let dir = TempDir::new("cli-plain");
     let scene = write_scene(&dir, 3, 16);
     let out = run_ok(
         Command::new(exe())
@@ -603,7 +581,7 @@ fn progress_without_a_terminal_is_plain_lines() {
 
 #[test]
 fn stats_hold_the_settings_lights_and_are_valid_json() {
-    let dir = TempDir::new("statsjson");
+    let dir = TempDir::new("cli-statsjson");
     let scene = write_scene(&dir, 2, 16);
     let stats = dir.path("s.json");
     run_ok(
@@ -664,7 +642,7 @@ fn reference_render(dir: &TempDir, iterations: &str) -> (PathBuf, PathBuf, PathB
 
 #[test]
 fn reference_records_every_iteration_and_matches_diff() {
-    let dir = TempDir::new("reference");
+    let dir = TempDir::new("cli-reference");
     let (reference, img, stats) = reference_render(&dir, "5");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
@@ -724,7 +702,7 @@ fn png_size(p: &Path) -> (usize, usize) {
 
 #[test]
 fn convergence_plots_are_pngs_of_the_expected_size() {
-    let dir = TempDir::new("plots");
+    let dir = TempDir::new("cli-plots");
     let (_, _, stats_a) = reference_render(&dir, "3");
     let (_, _, stats_b) = reference_render(&dir, "6");
     assert_eq!(png_size(&dir.path("r3.png")), (800, 600));
@@ -771,7 +749,7 @@ fn convergence_plots_are_pngs_of_the_expected_size() {
 
 #[test]
 fn a_missing_or_odd_sized_reference_is_an_error_before_rendering() {
-    let dir = TempDir::new("badref");
+    let dir = TempDir::new("cli-badref");
     let scene = write_scene(&dir, 2, 16);
     let odd = dir.path("odd.pfm");
     caustica::imageio::write_image(
@@ -810,7 +788,7 @@ fn a_missing_or_odd_sized_reference_is_an_error_before_rendering() {
 
 #[test]
 fn info_describes_the_cornell_box_without_rendering() {
-    let dir = TempDir::new("info");
+    let dir = TempDir::new("cli-info");
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.pbrt");
     let out = run_ok(
         Command::new(exe())
@@ -855,7 +833,7 @@ fn info_describes_the_cornell_box_without_rendering() {
 
 #[test]
 fn diff_blocks_and_scale() {
-    let dir = TempDir::new("blocks");
+    let dir = TempDir::new("cli-blocks");
     let a = dir.path("a.pfm");
     let b = dir.path("b.pfm");
     let mk = |v: f32| caustica::imageio::RgbImage {
@@ -908,7 +886,7 @@ fn mean_and_block_error(d: &caustica::imageio::RgbImage) -> (f64, f64) {
 
 #[test]
 fn seeds_give_independent_noise_with_the_same_mean() {
-    let dir = TempDir::new("seed");
+    let dir = TempDir::new("cli-seed");
     let scene = write_scene(&dir, 8, 48);
     let render = |extra: &[&str], name: &str| {
         let f = dir.path(name);

@@ -8,28 +8,8 @@ use std::process::Command;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_caustica")
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        let d = std::env::temp_dir().join(format!("caustica-display-{tag}-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        TempDir(d)
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+mod common;
+use common::child::{exe, TempDir};
 
 fn write_scene(dir: &TempDir, res: u32) -> PathBuf {
     let text = format!(
@@ -180,7 +160,7 @@ fn warnings(stderr: &[u8]) -> Vec<String> {
 
 #[test]
 fn the_viewer_receives_the_final_image() {
-    let dir = TempDir::new("final");
+    let dir = TempDir::new("display-final");
     // 300 x 300 pixels: more than one UpdateImage strip per image.
     let scene = write_scene(&dir, 300);
     let (listener, addr) = listen();
@@ -220,7 +200,7 @@ fn the_viewer_receives_the_final_image() {
 
 #[test]
 fn an_absent_viewer_gives_one_warning_and_the_render_goes_on() {
-    let dir = TempDir::new("absent");
+    let dir = TempDir::new("display-absent");
     let scene = write_scene(&dir, 16);
     // A port that nothing listens on any more.
     let (listener, addr) = listen();
@@ -246,7 +226,7 @@ fn an_absent_viewer_gives_one_warning_and_the_render_goes_on() {
 
 #[test]
 fn a_viewer_that_goes_away_gives_one_warning() {
-    let dir = TempDir::new("gone");
+    let dir = TempDir::new("display-gone");
     let scene = write_scene(&dir, 64);
     let (listener, addr) = listen();
     // Read the CreateImage packet, then hang up with updates unread.

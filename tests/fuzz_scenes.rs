@@ -4,6 +4,7 @@
 //! fixed seed. Whatever the scene says, the program must exit 0, 1 or 2 without a panic and
 //! within its time limit, write a finite image when it exits 0 and no image otherwise.
 
+use caustica::fuzzing::below;
 use caustica::sampling::Rng;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -12,9 +13,8 @@ use std::time::{Duration, Instant};
 /// Cases per run (split over two workers).
 const CASES: usize = 480;
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_caustica")
-}
+mod common;
+use common::child::exe;
 
 /// Scene files to mutate: (path, text).
 fn seeds() -> Vec<(PathBuf, String)> {
@@ -99,10 +99,6 @@ const EXTREME: [&str; 12] = [
     "nan",
     "65536",
 ];
-
-fn below(rng: &mut Rng, n: usize) -> usize {
-    ((rng.next_u32() as u64 * n.max(1) as u64) >> 32) as usize
-}
 
 /// One to three mutations of the scene's tokens (or a truncation of its text).
 fn mutate(rng: &mut Rng, text: &str) -> (String, String) {

@@ -8,31 +8,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_caustica")
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        static N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let d =
-            std::env::temp_dir().join(format!("caustica-hostile-{tag}-{}-{n}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        TempDir(d)
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+mod common;
+use common::child::{exe, TempDir};
 
 /// A scene of `world` under a small camera, written to `dir`/scene.pbrt; its image goes to
 /// `dir`/out.pfm.
@@ -98,7 +75,7 @@ fn assert_finite_image(o: &Output, image: &Path) -> caustica::imageio::RgbImage 
 #[test]
 fn a_film_too_large_for_memory_is_an_error_naming_the_resolution() {
     for integrator in ["sppm", "path"] {
-        let dir = TempDir::new("film");
+        let dir = TempDir::new("hostile-film");
         let res = r#""integer xresolution" 60000 "integer yresolution" 60000"#;
         let s = scene(&dir, res, integrator, &format!("{LIGHT}\nShape \"sphere\""));
         let o = run(&s, &[]);
@@ -112,7 +89,7 @@ fn a_film_too_large_for_memory_is_an_error_naming_the_resolution() {
 
 #[test]
 fn subdivision_beyond_memory_is_a_located_error() {
-    let dir = TempDir::new("subdiv");
+    let dir = TempDir::new("hostile-subdiv");
     // 20 000 control triangles at 8 levels: 1.3 billion triangles.
     let mut idx = String::new();
     for _ in 0..20_000 {
@@ -155,13 +132,13 @@ fn huge_values_are_errors_at_their_place_or_render_finite() {
         ),
     ];
     for (world, needles) in cases {
-        let dir = TempDir::new("values");
+        let dir = TempDir::new("hostile-values");
         let s = scene(&dir, SMALL, "sppm", world);
         assert_error(&run(&s, &[]), &dir.path("out.pfm"), needles);
     }
     // Large but renderable: a reflectance of 1e30 and an image texture at f32::MAX.
     for integrator in ["sppm", "path"] {
-        let dir = TempDir::new("finite");
+        let dir = TempDir::new("hostile-finite");
         let tex = dir.path("big.pfm");
         let mut bytes = b"PF\n2 2\n-1.0\n".to_vec();
         for _ in 0..12 {
@@ -199,7 +176,7 @@ fn unphysical_material_and_camera_values_are_located() {
         ("", "180", &["fov", "between 0 and 180"]),
     ];
     for (material, fov, needles) in errors {
-        let dir = TempDir::new("unphysical");
+        let dir = TempDir::new("hostile-unphysical");
         let s = scene(
             &dir,
             SMALL,
@@ -218,7 +195,7 @@ fn unphysical_material_and_camera_values_are_located() {
         "Material \"matte\" \"rgb Kd\" [-1 0.5 0.5]",
         "Material \"plastic\" \"float roughness\" -0.1",
     ] {
-        let dir = TempDir::new("warned");
+        let dir = TempDir::new("hostile-warned");
         let s = scene(
             &dir,
             SMALL,
@@ -258,7 +235,7 @@ fn flags_out_of_range_exit_2_with_the_allowed_range() {
 
 #[test]
 fn devices_and_pipes_are_refused_where_files_belong() {
-    let dir = TempDir::new("devices");
+    let dir = TempDir::new("hostile-devices");
     let fifo = dir.path("pipe.ply");
     assert!(Command::new("mkfifo")
         .arg(&fifo)
@@ -294,7 +271,7 @@ fn devices_and_pipes_are_refused_where_files_belong() {
 
 #[test]
 fn unwritable_outputs_fail_before_anything_is_written() {
-    let dir = TempDir::new("outputs");
+    let dir = TempDir::new("hostile-outputs");
     let s = scene(&dir, SMALL, "sppm", &format!("{LIGHT}\nShape \"sphere\""));
     let missing = dir.path("no-such-dir/stats.json");
     let o = run(&s, &["--stats", missing.to_str().unwrap()]);
@@ -329,7 +306,7 @@ fn endless(dir: &TempDir) -> PathBuf {
 
 #[test]
 fn a_signal_during_a_huge_iteration_exits_130_at_once_without_an_image() {
-    let dir = TempDir::new("sigterm");
+    let dir = TempDir::new("hostile-sigterm");
     let s = endless(&dir);
     let child = Command::new(exe())
         .arg(&s)
@@ -356,7 +333,7 @@ fn a_signal_during_a_huge_iteration_exits_130_at_once_without_an_image() {
 
 #[test]
 fn the_time_limit_holds_inside_a_huge_iteration() {
-    let dir = TempDir::new("limit");
+    let dir = TempDir::new("hostile-limit");
     let s = endless(&dir);
     let t = Instant::now();
     let o = run(&s, &["--photons", "4000000000", "--time-limit", "1"]);
@@ -373,7 +350,7 @@ fn the_time_limit_holds_inside_a_huge_iteration() {
 fn a_stop_mid_iteration_gives_exactly_the_image_of_the_completed_iterations() {
     // Iterations of ~0.3 s each, stopped by the time limit inside one of them: the image
     // must equal (bit for bit) a render of that many iterations run to completion.
-    let dir = TempDir::new("partial");
+    let dir = TempDir::new("hostile-partial");
     let s = endless(&dir);
     let stats = dir.path("s.json");
     let o = run(
@@ -411,7 +388,7 @@ fn a_stop_mid_iteration_gives_exactly_the_image_of_the_completed_iterations() {
 fn a_stopped_path_tracer_gives_exactly_the_image_of_its_completed_passes() {
     // Progressive passes of 1, 1, 2, 4, … samples: the time limit abandons the running
     // pass, and the image must equal a render with the samples of the passes completed.
-    let dir = TempDir::new("path-partial");
+    let dir = TempDir::new("hostile-path-partial");
     let world =
         format!("{LIGHT}\nShape \"sphere\"\nShape \"disk\" \"float height\" -1 \"float radius\" 3");
     let s = scene(

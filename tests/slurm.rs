@@ -8,9 +8,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-fn exe() -> &'static str {
-    env!("CARGO_BIN_EXE_caustica")
-}
+mod common;
+use common::child::exe;
 
 fn cluster_is_up() -> bool {
     Command::new("sinfo")

@@ -19,8 +19,7 @@ pub fn run(args: &MergeArgs) -> i32 {
 
 fn merge(args: &MergeArgs) -> Result<(), String> {
     crate::imageio::format_for_path(&args.outfile).map_err(|e| e.message)?;
-    super::render::check_writable(&args.outfile, "--outfile")
-        .map_err(|e| e.replace("error: ", ""))?;
+    super::render::check_writable(&args.outfile, "--outfile")?;
     let mut parts = Vec::with_capacity(args.parts.len());
     for p in &args.parts {
         parts.push((p.display().to_string(), state::read(p)?));

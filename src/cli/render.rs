@@ -112,18 +112,20 @@ fn prepare(args: &RenderArgs) -> Result<(Scene, Vec<PathBuf>), String> {
         scene.film.crop = c;
     }
     let outputs = outputs(args, &scene);
+    let error = |e: String| format!("error: {e}");
     for o in &outputs {
-        crate::imageio::format_for_path(o).map_err(|e| format!("error: {}", e.message))?;
-        check_writable(o, "the image")?;
+        crate::imageio::format_for_path(o).map_err(|e| error(e.message))?;
+        check_writable(o, "the image").map_err(error)?;
     }
-    if let Some(s) = &args.stats {
-        check_writable(s, "--stats")?;
-    }
-    if let Some(p) = &args.convergence_plot {
-        check_writable(p, "--convergence-plot")?;
-    }
-    if let Some(p) = &args.checkpoint {
-        check_writable(p, "--checkpoint")?;
+    let others = [
+        (&args.stats, "--stats"),
+        (&args.convergence_plot, "--convergence-plot"),
+        (&args.checkpoint, "--checkpoint"),
+    ];
+    for (path, what) in others {
+        if let Some(p) = path {
+            check_writable(p, what).map_err(error)?;
+        }
     }
     Ok((scene, outputs))
 }
@@ -132,12 +134,7 @@ fn prepare(args: &RenderArgs) -> Result<(Scene, Vec<PathBuf>), String> {
 /// new file, and it is not a directory itself), so that a render never ends with only
 /// some of its outputs written.
 pub fn check_writable(path: &Path, what: &str) -> Result<(), String> {
-    let fail = |why: String| {
-        Err(format!(
-            "error: {what}: cannot write {}: {why}",
-            path.display()
-        ))
-    };
+    let fail = |why: String| Err(format!("{what}: cannot write {}: {why}", path.display()));
     if path.is_dir() {
         return fail("it is a directory".into());
     }

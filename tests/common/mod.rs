@@ -3,6 +3,8 @@
 //! direction sampler against its claimed density.
 #![allow(dead_code)]
 
+pub mod child;
+
 use std::f64::consts::PI;
 
 /// PCG32 (O'Neill), enough for reproducible tests.
