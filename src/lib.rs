@@ -23,6 +23,7 @@ pub mod imageio;
 pub mod integrators;
 pub mod lights;
 pub mod materials;
+pub mod media;
 pub mod memory;
 pub mod sampling;
 pub mod scene;
