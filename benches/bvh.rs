@@ -1,13 +1,20 @@
-//! BVH benchmark: build time and closest-hit / shadow ray throughput on a mesh of 100k+
-//! triangles (a bumpy subdivided sphere, or the corpus's killeroo model when present).
+//! BVH benchmark: build time and single-thread closest-hit / shadow ray throughput on
+//! incoherent rays, on all triangles of the corpus's killeroo-simple and coffee scenes (when
+//! `../shared/corpus` is present) and on a bumpy sphere of one million triangles; before them,
+//! the coherent camera and shadow rays of the killeroo scene.
 //!
-//! `cargo bench --bench bvh` (set CAUSTICA_BENCH_RAYS to change the ray count).
+//! `cargo bench --bench bvh` (set CAUSTICA_BENCH_RAYS to change the ray count); with
+//! `--features embree` (needs Debian's `libembree-dev`) the same rays also go through Embree 3,
+//! one ray at a time on one thread, and the ratios of the rates are printed.
 
 use caustica::accel::{Geometry, PrimInfo, ShapeRef};
 use caustica::geometry::{vec3, Ray, Vec3};
 use caustica::sampling::{uniform_sample_sphere, Rng};
 use caustica::shapes::{TriangleMesh, NONE};
 use std::time::Instant;
+
+#[cfg(feature = "embree")]
+mod embree;
 
 fn bumpy_sphere(n_theta: usize, n_phi: usize) -> TriangleMesh {
     let mut p = Vec::new();
@@ -41,11 +48,20 @@ fn bumpy_sphere(n_theta: usize, n_phi: usize) -> TriangleMesh {
     }
 }
 
-fn killeroo() -> Option<TriangleMesh> {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/corpus/killeroo-simple/killeroo-simple.pbrt");
+/// All triangles of a corpus scene in one mesh (world space), if the corpus is present.
+fn scene_mesh(rel: &str) -> Option<TriangleMesh> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(rel);
     let scene = caustica::scene::load_file(&path).ok()?;
-    scene.geometry.meshes.into_iter().max_by_key(|m| m.len())
+    let mut out = TriangleMesh {
+        alpha: NONE,
+        ..Default::default()
+    };
+    for m in &scene.geometry.meshes {
+        let base = out.p.len() as u32;
+        out.p.extend_from_slice(&m.p);
+        out.indices.extend(m.indices.iter().map(|i| i + base));
+    }
+    Some(out)
 }
 
 /// Rays of a real render: the killeroo scene's camera rays through every pixel centre, and
@@ -110,79 +126,115 @@ fn scene_rays() {
     );
 }
 
+/// Incoherent rays through a mesh's box (origins uniform in the box, directions uniform) and
+/// shadow rays from the same origins to points on its bounding sphere.
+fn incoherent_rays(b: caustica::geometry::Bounds3, n: usize) -> (Vec<Ray>, Vec<Ray>) {
+    let (c, r) = b.bounding_sphere();
+    let mut rng = Rng::new(42);
+    let rays: Vec<Ray> = (0..n)
+        .map(|_| {
+            let o = b.min
+                + b.diagonal()
+                    .mul_elem(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()));
+            Ray::new(o, uniform_sample_sphere(rng.uniform2()), f32::INFINITY)
+        })
+        .collect();
+    let shadow = rays
+        .iter()
+        .map(|ray| {
+            let target = c + uniform_sample_sphere(rng.uniform2()) * r;
+            Ray::new(ray.o, target - ray.o, 1.0 - 1e-4)
+        })
+        .collect();
+    (rays, shadow)
+}
+
+/// Rays per second (millions) of `f` over `rays` on this thread, and how many returned true.
+fn rate(rays: &[Ray], mut f: impl FnMut(&Ray) -> bool) -> (f64, usize) {
+    let t = Instant::now();
+    let n = rays.iter().filter(|r| f(r)).count();
+    (rays.len() as f64 / t.elapsed().as_secs_f64() / 1e6, n)
+}
+
+fn bench_mesh(name: &str, mesh: TriangleMesh, n_rays: usize) {
+    let n_tris = mesh.len();
+    #[cfg(feature = "embree")]
+    let (ep, ei): (Vec<[f32; 3]>, Vec<u32>) = (
+        mesh.p.iter().map(|v| [v.x, v.y, v.z]).collect(),
+        mesh.indices.clone(),
+    );
+    let mut geo = Geometry::default();
+    geo.meshes.push(mesh);
+    let prims: Vec<PrimInfo> = (0..n_tris as u32)
+        .map(|tri| PrimInfo {
+            shape: ShapeRef::Triangle { mesh: 0, tri },
+            material: 0,
+            area_light: NONE,
+            alpha: NONE,
+            medium: 0,
+        })
+        .collect();
+    let t = Instant::now();
+    geo.finish(prims);
+    let build = t.elapsed();
+    let (rays, shadow) = incoherent_rays(geo.bounds(), n_rays);
+    // One thread: the figure of merit of the intersection code itself.
+    let (closest, hits) = rate(&rays, |r| geo.intersect(r).is_some());
+    let (any, occl) = rate(&shadow, |r| geo.occluded(r));
+    let stats = geo.stats();
+    println!("{name}: {n_tris} triangles, {} BVH nodes", stats.nodes);
+    println!(
+        "  caustica build {:8.1} ms ({} threads)",
+        build.as_secs_f64() * 1e3,
+        rayon::current_num_threads()
+    );
+    println!(
+        "  caustica closest hit {closest:6.2} Mrays/s, shadow {any:6.2} Mrays/s (1 thread; {:.0}% hit, {:.0}% occluded)",
+        100.0 * hits as f64 / n_rays as f64,
+        100.0 * occl as f64 / n_rays as f64
+    );
+    #[cfg(feature = "embree")]
+    {
+        let t = Instant::now();
+        let e = embree::Scene::new(&ep, &ei, rayon::current_num_threads());
+        let ebuild = t.elapsed();
+        let (eclosest, ehits) = rate(&rays, |r| e.intersect(r).is_some());
+        let (eany, eoccl) = rate(&shadow, |r| e.occluded(r));
+        println!(
+            "  embree   build {:8.1} ms; closest hit {eclosest:6.2} Mrays/s, shadow {eany:6.2} Mrays/s ({ehits} / {hits} hits, {eoccl} / {occl} occluded)",
+            ebuild.as_secs_f64() * 1e3
+        );
+        println!(
+            "  caustica / embree: closest hit {:.2}, shadow {:.2} (rays per second)",
+            closest / eclosest,
+            any / eany
+        );
+    }
+}
+
 fn main() {
     scene_rays();
     let n_rays: usize = std::env::var("CAUSTICA_BENCH_RAYS")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(2_000_000);
-    let meshes = vec![("bumpy sphere", bumpy_sphere(400, 400))]
-        .into_iter()
-        .chain(killeroo().map(|m| ("killeroo (loop subdivided)", m)));
-    for (name, mesh) in meshes {
-        let n_tris = mesh.len();
-        let mut geo = Geometry::default();
-        geo.meshes.push(mesh);
-        let prims: Vec<PrimInfo> = (0..n_tris as u32)
-            .map(|tri| PrimInfo {
-                shape: ShapeRef::Triangle { mesh: 0, tri },
-                material: 0,
-                area_light: NONE,
-                alpha: NONE,
-            })
-            .collect();
-        let t = Instant::now();
-        geo.finish(prims);
-        let build = t.elapsed();
-        let b = geo.bounds();
-        let (c, r) = b.bounding_sphere();
-        // Incoherent rays: origins uniformly in the bounding box, directions uniform.
-        let mut rng = Rng::new(42);
-        let rays: Vec<Ray> = (0..n_rays)
-            .map(|_| {
-                let o = b.min
-                    + b.diagonal()
-                        .mul_elem(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()));
-                Ray::new(o, uniform_sample_sphere(rng.uniform2()), f32::INFINITY)
-            })
-            .collect();
-        let shadow: Vec<Ray> = rays
-            .iter()
-            .map(|ray| {
-                let target =
-                    c + uniform_sample_sphere([ray.d.x.abs().fract(), ray.d.y.abs().fract()]) * r;
-                Ray::new(ray.o, target - ray.o, 1.0 - 1e-4)
-            })
-            .collect();
-        // One thread: the figure of merit of the intersection code itself.
-        let t = Instant::now();
-        let mut hits = 0usize;
-        for ray in &rays {
-            if geo.intersect(ray).is_some() {
-                hits += 1;
-            }
+    #[cfg(not(feature = "embree"))]
+    println!("(built without the `embree` feature: no Embree comparison)");
+    for (name, rel) in [
+        (
+            "killeroo-simple (all triangles)",
+            "../shared/corpus/killeroo-simple/killeroo-simple.pbrt",
+        ),
+        (
+            "coffee (all triangles)",
+            "../shared/corpus/coffee/scene.pbrt",
+        ),
+    ] {
+        match scene_mesh(rel) {
+            Some(m) => bench_mesh(name, m, n_rays),
+            None => println!("({rel} not found: {name} skipped)"),
         }
-        let closest = t.elapsed();
-        let t = Instant::now();
-        let mut occl = 0usize;
-        for ray in &shadow {
-            if geo.occluded(ray) {
-                occl += 1;
-            }
-        }
-        let any = t.elapsed();
-        let stats = geo.stats();
-        println!("{name}: {n_tris} triangles, {} BVH nodes", stats.nodes);
-        println!("  build:        {:8.1} ms", build.as_secs_f64() * 1e3);
-        println!(
-            "  closest hit:  {:8.2} Mrays/s (1 thread, {:.0}% hit)",
-            n_rays as f64 / closest.as_secs_f64() / 1e6,
-            100.0 * hits as f64 / n_rays as f64
-        );
-        println!(
-            "  shadow rays:  {:8.2} Mrays/s (1 thread, {:.0}% occluded)",
-            n_rays as f64 / any.as_secs_f64() / 1e6,
-            100.0 * occl as f64 / n_rays as f64
-        );
     }
+    // 2 * 708 * 708 = 1,002,528 triangles.
+    bench_mesh("bumpy sphere", bumpy_sphere(708, 708), n_rays);
 }

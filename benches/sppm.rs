@@ -1,10 +1,20 @@
-//! SPPM benchmark: renders fixed scenes for a fixed number of iterations and prints the time
-//! of each pass, photons per second and peak memory (each scene in a child process, so the
-//! memory figure is its own).
+//! SPPM benchmark: the scenes of the performance table, each rendered by the `caustica`
+//! binary in a child process (so that its CPU time and peak memory are its own): the demo
+//! Cornell box (400×400, maxdepth 8, radius 0.05), killeroo-simple as SPPM (700×700), the
+//! caustic-glass scene (`f16-9b`, 350×500, radius 0.075) and the coffee maker (400×500,
+//! maxdepth 8, radius 0.005), 8 iterations of 200,000 photons (killeroo: 16), the media
+//! scene volume-caustic (400×400, fog, spot light and glass sphere, 16 iterations, radius
+//! 0.05), and the same scenes with the path tracer (volpath for the media scene) at 16
+//! samples per pixel. It prints each pass's time, photons per second, CPU seconds and peak
+//! memory. The corpus scenes need `../shared/corpus` (skipped
+//! without it). Each case renders a rewritten copy of the scene file (Film resolution,
+//! Integrator and Sampler replaced) in a temporary directory that links the scene's own
+//! directory entries, so that includes and meshes resolve as before.
 //!
-//! `cargo bench --bench sppm`. Scenes: the demo Cornell box (400×400, maxdepth 8, radius
-//! 0.05, 8 iterations of 200,000 photons) and, when `../shared/corpus` is present,
-//! killeroo-simple (700×700, sppm, 16 iterations of 200,000 photons).
+//! With `CAUSTICA_BENCH_PBRT=/path/to/pbrt` (a pbrt-v3 build) each case is rendered by pbrt-v3
+//! too, alternating with Caustica, from the same file, and the ratios of CPU time and peak
+//! memory are printed: the figures of the README's performance table.
+//! `CAUSTICA_BENCH_REPEAT=N` renders each case N times and reports the medians.
 //!
 //! Then light selection: for the scenes of `scenes/` with several lights (and the corpus's
 //! caustic-glass at 350×500 when present), the relative MSE of 8 iterations of 200,000
@@ -13,104 +23,382 @@
 //! three ways of choosing lights: by power for direct light and photons (Caustica before the
 //! light BVH), uniformly for direct light and by power for photons (pbrt-v3's SPPM), and the
 //! light BVH with adaptive photon selection (the default). `CAUSTICA_BENCH_SELECTION=0` skips
-//! it.
+//! it; `CAUSTICA_BENCH_TABLE=0` skips the table.
 
 use caustica::integrators::sppm::{self, RenderOptions};
 use caustica::integrators::{IntegratorSettings, SppmSettings};
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::process::Command;
+use std::time::Duration;
 
-fn killeroo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/corpus/killeroo-simple/killeroo-simple.pbrt")
+/// One case of the performance table.
+struct Case {
+    name: &'static str,
+    /// the scene file, relative to the crate
+    file: &'static str,
+    res: [usize; 2],
+    /// SPPM: (iterations, radius); the path tracer uses 16 samples per pixel
+    iterations: u32,
+    radius: Option<f32>,
+    max_depth: Option<u32>,
+    /// a scene with participating media: the path tracer is `volpath`
+    media: bool,
 }
 
-fn run(name: &str) {
-    let t = Instant::now();
-    let (scene, settings) = match name {
-        "cornell" => {
-            let s = caustica::scene::load_str(
-                caustica::cli::DEMO_SCENE,
-                "cornell-box.pbrt",
-                Path::new("."),
-            )
-            .unwrap();
-            let set = SppmSettings {
-                iterations: 8,
-                max_depth: 8,
-                photons_per_iteration: 200_000,
-                radius: 0.05,
-                ..Default::default()
-            };
-            (s, set)
+fn cases() -> Vec<Case> {
+    vec![
+        Case {
+            name: "cornell box",
+            file: "scenes/cornell-box.pbrt",
+            res: [400, 400],
+            iterations: 8,
+            radius: Some(0.05),
+            max_depth: Some(8),
+            media: false,
+        },
+        Case {
+            name: "killeroo-simple",
+            file: "../shared/corpus/killeroo-simple/killeroo-simple.pbrt",
+            res: [700, 700],
+            iterations: 16,
+            radius: None,
+            max_depth: None,
+            media: false,
+        },
+        Case {
+            name: "caustic-glass",
+            file: "../shared/corpus/caustic-glass/f16-9b.pbrt",
+            res: [350, 500],
+            iterations: 8,
+            radius: Some(0.075),
+            max_depth: None,
+            media: false,
+        },
+        Case {
+            name: "coffee",
+            file: "../shared/corpus/coffee/scene.pbrt",
+            res: [400, 500],
+            iterations: 8,
+            radius: Some(0.005),
+            max_depth: Some(8),
+            media: false,
+        },
+        Case {
+            name: "volume-caustic",
+            file: "../shared/corpus/volume-caustic/caustic.pbrt",
+            res: [400, 400],
+            iterations: 16,
+            radius: Some(0.05),
+            max_depth: Some(5),
+            media: true,
+        },
+    ]
+}
+
+/// Splits scene text into (start, end) byte ranges of its tokens (strings, brackets, words),
+/// skipping comments: enough to find and replace whole directives.
+fn tokens(text: &str) -> Vec<(usize, usize)> {
+    let b = text.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        match b[i] {
+            c if c.is_ascii_whitespace() => i += 1,
+            b'#' => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'"' => {
+                let s = i;
+                i += 1;
+                while i < b.len() && b[i] != b'"' {
+                    i += 1;
+                }
+                i += 1;
+                out.push((s, i.min(b.len())));
+            }
+            b'[' | b']' => {
+                out.push((i, i + 1));
+                i += 1;
+            }
+            _ => {
+                let s = i;
+                while i < b.len() && !b[i].is_ascii_whitespace() && !b"[]\"#".contains(&b[i]) {
+                    i += 1;
+                }
+                out.push((s, i));
+            }
         }
-        _ => {
-            let s = caustica::scene::load_file(&killeroo()).unwrap();
-            let max_depth = match &s.integrator {
-                IntegratorSettings::Sppm(p) => p.max_depth,
-                IntegratorSettings::Path(p) => p.max_depth,
-            };
-            let set = SppmSettings {
-                iterations: 16,
-                max_depth,
-                photons_per_iteration: 200_000,
-                ..Default::default()
-            };
-            (s, set)
+    }
+    out
+}
+
+/// A directive keyword: a bare word starting with a capital letter.
+fn is_keyword(t: &str) -> bool {
+    t.chars().next().is_some_and(|c| c.is_ascii_uppercase())
+}
+
+/// The scene text with the directives named in `drop` removed, the Film's resolution
+/// replaced, and `extra` inserted before `WorldBegin`.
+fn rewrite(text: &str, drop: &[&str], res: [usize; 2], extra: &str) -> String {
+    let toks = tokens(text);
+    let mut out = String::new();
+    let mut last = 0;
+    let mut k = 0;
+    while k < toks.len() {
+        let (s, e) = toks[k];
+        let t = &text[s..e];
+        let dropped = drop.contains(&t);
+        let resolution = t == "\"integer xresolution\"" || t == "\"integer yresolution\"";
+        if t == "WorldBegin" {
+            out.push_str(&text[last..s]);
+            out.push_str(extra);
+            out.push('\n');
+            last = s;
+            k += 1;
+        } else if dropped || resolution {
+            out.push_str(&text[last..s]);
+            // A directive runs to the next keyword; a parameter to its value's end.
+            let mut j = k + 1;
+            if dropped {
+                while j < toks.len() && !is_keyword(&text[toks[j].0..toks[j].1]) {
+                    j += 1;
+                }
+            } else if j < toks.len() && &text[toks[j].0..toks[j].1] == "[" {
+                while j < toks.len() && &text[toks[j].0..toks[j].1] != "]" {
+                    j += 1;
+                }
+                j += 1;
+            } else {
+                j += 1;
+            }
+            if t == "Film" {
+                // Keep the Film's type string, then the new resolution.
+                let ty_end = toks.get(k + 1).map_or(e, |t| t.1);
+                out.push_str(&text[s..ty_end]);
+                out.push_str(&format!(
+                    " \"integer xresolution\" [{}] \"integer yresolution\" [{}]",
+                    res[0], res[1]
+                ));
+                last = ty_end;
+                k += 2;
+                continue;
+            }
+            last = toks.get(j - 1).map_or(text.len(), |t| t.1);
+            k = j;
+        } else {
+            k += 1;
         }
+    }
+    out.push_str(&text[last..]);
+    out
+}
+
+/// Writes the case's scene for `integrator` into a fresh directory that links every entry
+/// of the scene's own directory; returns the new scene file.
+fn variant(case: &Case, path_tracer: bool, dir: &Path) -> PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join(case.file);
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).unwrap();
+    for e in std::fs::read_dir(src.parent().unwrap()).unwrap().flatten() {
+        std::os::unix::fs::symlink(e.path(), dir.join(e.file_name())).unwrap();
+    }
+    let text = std::fs::read_to_string(&src).unwrap();
+    let depth = case
+        .max_depth
+        .map(|d| format!(" \"integer maxdepth\" [{d}]"))
+        .unwrap_or_default();
+    let extra = if path_tracer {
+        format!("Integrator \"path\"{depth}\nSampler \"halton\" \"integer pixelsamples\" [16]")
+    } else {
+        let radius = case
+            .radius
+            .map(|r| format!(" \"float radius\" [{r}]"))
+            .unwrap_or_default();
+        format!(
+            "Integrator \"sppm\" \"integer numiterations\" [{}] \"integer photonsperiteration\" [200000]{radius}{depth}",
+            case.iterations
+        )
     };
-    let load = t.elapsed();
-    let cpu0 = cpu_seconds();
-    let r = sppm::render(&scene, &settings, &RenderOptions::default(), None, None).unwrap();
-    let cpu = cpu_seconds() - cpu0;
-    let t = &r.times;
-    println!(
-        "{name}: {}x{}, {} iterations of {} photons, maxdepth {}",
-        r.width, r.height, r.iterations, r.photons_per_iteration, settings.max_depth
-    );
-    println!(
-        "  load {:.2} s; render {:.2} s wall, {:.2} s CPU ({} threads)",
-        load.as_secs_f64(),
-        r.total.as_secs_f64(),
-        cpu,
-        rayon::current_num_threads()
-    );
-    println!(
-        "  passes: camera {:.2} s, grid {:.2} s, photons {:.2} s, update {:.2} s",
-        t.camera.as_secs_f64(),
-        t.grid.as_secs_f64(),
-        t.photons.as_secs_f64(),
-        t.update.as_secs_f64()
-    );
-    println!(
-        "  {:.2} Mphotons/s in the photon pass, {:.2} checks and {:.2} deposits per photon hit",
-        r.photons_emitted as f64 / t.photons.as_secs_f64() / 1e6,
-        r.checks_per_lookup,
-        r.deposits_per_lookup
-    );
-    println!(
-        "  peak memory {:.1} MiB",
-        caustica::cli::peak_memory_bytes().unwrap_or(0) as f64 / (1024.0 * 1024.0)
-    );
+    // Film's own resolution is replaced; "Film" itself stays (it is not in `drop`, but its
+    // parameters are rewritten by the resolution rule).
+    let out = rewrite(&text, &["Integrator", "Sampler", "Film"], case.res, &extra);
+    let file = dir.join("bench-scene.pbrt");
+    std::fs::write(&file, out).unwrap();
+    file
 }
 
-/// User + system CPU time of this process (Linux /proc), in seconds.
-fn cpu_seconds() -> f64 {
+/// CPU seconds (user + system) of this process's waited-for children (Linux /proc).
+fn children_cpu_seconds() -> f64 {
     let s = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let fields: Vec<&str> = s
+    let f: Vec<&str> = s
         .rsplit(')')
         .next()
         .unwrap_or("")
         .split_whitespace()
         .collect();
-    let ticks = |i: usize| {
-        fields
-            .get(i)
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(0.0)
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // After the command name: cutime is the 14th field, cstime the 15th (0-based 13, 14).
+    (ticks(13) + ticks(14)) / 100.0
+}
+
+/// Runs a command; returns (CPU seconds, peak resident memory in bytes as last seen in
+/// /proc/PID/status's VmHWM, polled every 10 ms).
+fn measure(cmd: &mut Command) -> (f64, u64) {
+    let cpu0 = children_cpu_seconds();
+    let mut child = cmd.spawn().expect("start renderer");
+    let status = format!("/proc/{}/status", child.id());
+    let mut peak = 0u64;
+    loop {
+        if let Ok(s) = std::fs::read_to_string(&status) {
+            if let Some(kb) = s
+                .lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            {
+                peak = peak.max(kb * 1024);
+            }
+        }
+        if let Some(st) = child.try_wait().unwrap() {
+            assert!(st.success(), "renderer failed: {cmd:?}");
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    (children_cpu_seconds() - cpu0, peak)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Renders one case with Caustica (and pbrt-v3 when given), prints its figures and returns
+/// the (CPU, memory) ratios against pbrt-v3.
+fn run_case(
+    case: &Case,
+    path_tracer: bool,
+    pbrt: Option<&str>,
+    repeat: usize,
+) -> Option<(f64, f64)> {
+    let tmp = std::env::temp_dir().join(format!("caustica-bench-{}", std::process::id()));
+    let file = variant(case, path_tracer, &tmp);
+    let stats_file = tmp.join("stats.json");
+    let (mut cpu, mut mem, mut pcpu, mut pmem) = (vec![], vec![], vec![], vec![]);
+    let mut stats = serde_json::Value::Null;
+    for _ in 0..repeat {
+        if let Some(pbrt) = pbrt {
+            let (c, m) = measure(
+                Command::new(pbrt)
+                    .arg("--quiet")
+                    .arg("--outfile")
+                    .arg(tmp.join("pbrt.exr"))
+                    .arg(&file)
+                    .stdout(std::process::Stdio::null()),
+            );
+            pcpu.push(c);
+            pmem.push(m as f64);
+        }
+        let (c, m) = measure(
+            Command::new(env!("CARGO_BIN_EXE_caustica"))
+                .arg(&file)
+                .arg("--quiet")
+                .arg("--outfile")
+                .arg(tmp.join("caustica.exr"))
+                .arg("--stats")
+                .arg(&stats_file),
+        );
+        cpu.push(c);
+        mem.push(m as f64);
+        stats = serde_json::from_str(&std::fs::read_to_string(&stats_file).unwrap()).unwrap();
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    let t = |k: &str| stats["times"][k].as_f64().unwrap_or(0.0);
+    let what = if path_tracer {
+        format!(
+            "{}, 16 spp",
+            if case.media { "volpath" } else { "path tracer" }
+        )
+    } else {
+        format!("sppm, {} × 200k photons", case.iterations)
     };
-    // Fields after the command name: utime is the 12th, stime the 13th (0-based 11, 12).
-    (ticks(11) + ticks(12)) / 100.0
+    println!(
+        "{} ({}×{}, {what}): {:.2} s wall, {:.2} CPU s, peak {:.0} MiB",
+        case.name,
+        case.res[0],
+        case.res[1],
+        t("total"),
+        median(cpu.clone()),
+        median(mem.clone()) / 1048576.0
+    );
+    if !path_tracer {
+        let photons = stats["photons_traced"].as_f64().unwrap_or(0.0);
+        println!(
+            "    camera {:.2} s, grid {:.3} s, photons {:.2} s ({:.2} M photons/s), update {:.3} s, write {:.2} s",
+            t("camera_pass"),
+            t("grid"),
+            t("photon_pass"),
+            photons / t("photon_pass").max(1e-9) / 1e6,
+            t("update"),
+            t("write")
+        );
+    }
+    pbrt?;
+    let (rc, rm) = (
+        median(cpu) / median(pcpu.clone()),
+        median(mem) / median(pmem.clone()),
+    );
+    println!(
+        "    pbrt-v3: {:.2} CPU s, peak {:.0} MiB  ->  Caustica / pbrt-v3: CPU {rc:.2}, memory {rm:.2}",
+        median(pcpu),
+        median(pmem) / 1048576.0
+    );
+    Some((rc, rm))
+}
+
+/// The performance table: every case, SPPM and path tracer.
+fn table() {
+    let pbrt = std::env::var("CAUSTICA_BENCH_PBRT").ok();
+    let repeat: usize = std::env::var("CAUSTICA_BENCH_REPEAT")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1)
+        .max(1);
+    println!(
+        "performance ({} threads{}):",
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        if pbrt.is_some() {
+            ", against pbrt-v3"
+        } else {
+            ""
+        }
+    );
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut rows = Vec::new();
+    for case in cases() {
+        if !root.join(case.file).exists() {
+            println!("({} not found: {} skipped)", case.file, case.name);
+            continue;
+        }
+        for path_tracer in [false, true] {
+            if let Some(r) = run_case(&case, path_tracer, pbrt.as_deref(), repeat) {
+                rows.push((case.name, path_tracer, r));
+            }
+        }
+    }
+    if !rows.is_empty() {
+        println!("\n| scene | integrator | CPU time / pbrt-v3 | peak memory / pbrt-v3 |");
+        println!("|---|---|---|---|");
+        for (name, pt, (c, m)) in rows {
+            let i = match (pt, name == "volume-caustic") {
+                (false, _) => "sppm",
+                (true, false) => "path, 16 spp",
+                (true, true) => "volpath, 16 spp",
+            };
+            println!("| {name} | {i} | {c:.2} | {m:.2} |");
+        }
+    }
 }
 
 /// A scene of the light-selection comparison: (name, file, a resolution override).
@@ -235,34 +523,23 @@ fn run_selection(name: &str) {
 
 fn main() {
     if let Ok(name) = std::env::var("CAUSTICA_BENCH_CHILD") {
-        match name.strip_prefix("select:") {
-            Some(n) => run_selection(n),
-            None => run(&name),
+        if let Some(n) = name.strip_prefix("select:") {
+            run_selection(n);
         }
         return;
     }
-    let exe = std::env::current_exe().unwrap();
-    let mut scenes = vec!["cornell"];
-    if killeroo().exists() {
-        scenes.push("killeroo");
-    } else {
-        println!("(../shared/corpus not found: killeroo-simple skipped)");
-    }
-    for s in scenes {
-        let status = std::process::Command::new(&exe)
-            .env("CAUSTICA_BENCH_CHILD", s)
-            .status()
-            .expect("run child");
-        assert!(status.success());
+    if std::env::var("CAUSTICA_BENCH_TABLE").as_deref() != Ok("0") {
+        table();
     }
     if std::env::var("CAUSTICA_BENCH_SELECTION").as_deref() == Ok("0") {
         return;
     }
+    let exe = std::env::current_exe().unwrap();
     println!(
         "\nlight selection (relative MSE against a 512-iteration reference; lower is better):"
     );
     for (name, _, _) in selection_scenes() {
-        let status = std::process::Command::new(&exe)
+        let status = Command::new(&exe)
             .env("CAUSTICA_BENCH_CHILD", format!("select:{name}"))
             .status()
             .expect("run child");

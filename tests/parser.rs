@@ -1825,35 +1825,45 @@ AttributeBegin Translate 20 0 7 Scale 2 2 2 ObjectInstance "quad" AttributeEnd"#
 }
 
 #[test]
-fn media_directives_are_accepted_with_a_warning() {
+fn media_directives_build_media_interfaces_and_the_camera_medium() {
     let s = load(
         r##"MakeNamedMedium "fog" "string type" "homogeneous" "rgb sigma_a" [1 1 1] "rgb sigma_s" [0.1 0.1 0.1]
 MediumInterface "" "fog"
 Camera "perspective"
 WorldBegin
-MediumInterface "fog"
+LightSource "point"
+MediumInterface "fog" ""
 Shape "sphere"
 "##,
     );
-    let w = warnings_with(&s, "media");
+    assert_eq!(s.media.len(), 1);
+    assert_eq!(s.camera_medium, 0);
+    assert_eq!(s.light_media, vec![0]);
+    // The sphere's interface: inside fog, outside vacuum (index 0 means "no change").
+    assert_eq!(s.medium_interfaces.len(), 2);
+    assert_eq!(s.medium_interfaces[1], [0, caustica::shapes::NONE]);
+    // No warning about media, and no parameter of the medium reported as unused.
     assert!(
-        !w.is_empty(),
-        "no warning about media: {}",
+        warnings_with(&s, "media").is_empty(),
+        "{}",
         all_warnings(&s)
     );
-    assert_eq!(w[0].loc.as_ref().map(|l| l.line), Some(1));
-    // No parameter of the medium is reported as unused.
     assert!(
         warnings_with(&s, "sigma").is_empty(),
         "{}",
         all_warnings(&s)
     );
     assert_eq!(s.geometry.quadrics.len(), 1);
-    // MediumInterface on its own.
-    let s = load(&world("  MediumInterface \"a\" \"b\"\nShape \"sphere\""));
-    let w = warnings_with(&s, "media");
-    assert_eq!(w.len(), 1, "{}", all_warnings(&s));
-    assert_eq!(w[0].loc.as_ref().map(|l| (l.line, l.col)), Some((2, 3)));
+    // An interface naming an undefined medium is a located error.
+    let e = caustica::scene::load_str(
+        &world("  MediumInterface \"a\" \"b\"\nShape \"sphere\""),
+        "t.pbrt",
+        std::path::Path::new("."),
+    )
+    .err()
+    .expect("unknown medium");
+    assert!(e.to_string().contains("unknown medium \"a\""), "{e}");
+    assert_eq!(e.loc.as_ref().map(|l| (l.line, l.col)), Some((2, 3)));
 }
 
 // ---------------------------------------------------------------------------------------

@@ -87,7 +87,7 @@ def render(scene_or_path=None, *, integrator=None, iterations=None, photons=None
            progress=None, stats=False, _resume=None):
     """Render a scene (or a scene file) to a (H, W, 3) float32 linear-RGB array.
 
-    integrator: "sppm" or "path" (default: the scene's); iterations, photons (per
+    integrator: "sppm", "path" or "volpath" (default: the scene's); iterations, photons (per
     iteration), radius: SPPM; spp: the path tracer's samples per pixel; nthreads: worker
     threads (default: one per core); seed: independent noise (0: the default sequences);
     time_limit: seconds; radius_schedule: "perpixel" or "global"; checkpoint (a path) and

@@ -24,13 +24,14 @@ pyo3::create_exception!(
 );
 pyo3::create_exception!(_caustica, RenderError, PyException, "A render that failed.");
 
-/// "sppm" or "path".
+/// "sppm", "path" or "volpath".
 fn parse_integrator(s: &str) -> PyResult<IntegratorChoice> {
     match s {
         "sppm" => Ok(IntegratorChoice::Sppm),
         "path" => Ok(IntegratorChoice::Path),
+        "volpath" => Ok(IntegratorChoice::Volpath),
         other => Err(PyValueError::new_err(format!(
-            "integrator must be \"sppm\" or \"path\", not {other:?}"
+            "integrator must be \"sppm\", \"path\" or \"volpath\", not {other:?}"
         ))),
     }
 }

@@ -437,6 +437,49 @@ fn leaf(bounds: Bounds3, first: usize, count: usize) -> Node {
     }
 }
 
+/// The best binned-SAH split of `refs` along `axis` of the centroid bounds `cb`: its cost
+/// (count times area summed over the two sides) and the last bin of the left side, or None
+/// when the centroids do not spread along the axis or every split leaves a side empty.
+fn sah_split(refs: &[PrimRef], cb: &Bounds3, axis: usize) -> Option<(f32, usize)> {
+    let extent = cb.max[axis] - cb.min[axis];
+    if extent <= 0.0 || !extent.is_finite() {
+        return None;
+    }
+    let mut bin_count = [0usize; N_BINS];
+    let mut bin_bounds = [Bounds3::EMPTY; N_BINS];
+    let scale = N_BINS as f32 / extent;
+    for r in refs {
+        let b = (((r.centroid[axis] - cb.min[axis]) * scale) as usize).min(N_BINS - 1);
+        bin_count[b] += 1;
+        bin_bounds[b] = bin_bounds[b].union(r.bounds);
+    }
+    let mut right_area = [0.0f32; N_BINS];
+    let mut right_count = [0usize; N_BINS];
+    let mut acc = Bounds3::EMPTY;
+    let mut cnt = 0;
+    for i in (1..N_BINS).rev() {
+        acc = acc.union(bin_bounds[i]);
+        cnt += bin_count[i];
+        right_area[i] = acc.surface_area();
+        right_count[i] = cnt;
+    }
+    let mut best: Option<(f32, usize)> = None;
+    let mut acc = Bounds3::EMPTY;
+    let mut cnt = 0;
+    for i in 0..N_BINS - 1 {
+        acc = acc.union(bin_bounds[i]);
+        cnt += bin_count[i];
+        if cnt == 0 || right_count[i + 1] == 0 {
+            continue;
+        }
+        let cost = cnt as f32 * acc.surface_area() + right_count[i + 1] as f32 * right_area[i + 1];
+        if best.is_none_or(|(b, _)| cost < b) {
+            best = Some((cost, i));
+        }
+    }
+    best
+}
+
 /// Builds the subtree over `refs` (which start at `first` in the global order); returns its
 /// nodes in depth-first order with relative second-child offsets.
 fn build_recursive(refs: &mut [PrimRef], first: usize, depth: usize) -> Vec<Node> {
@@ -461,7 +504,19 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
         out.push(leaf(bounds, first, 1));
         return;
     }
-    let axis = cb.max_extent();
+    // Binned SAH on each axis with a centroid extent; the cheapest split wins.
+    let mut best = f32::INFINITY;
+    let mut best_split = 0;
+    let mut axis = cb.max_extent();
+    for a in 0..3 {
+        if let Some((cost, split)) = sah_split(refs, &cb, a) {
+            if cost < best {
+                best = cost;
+                best_split = split;
+                axis = a;
+            }
+        }
+    }
     let extent = cb.max[axis] - cb.min[axis];
     let (mid, median) = if extent <= 0.0 || !extent.is_finite() {
         if n <= MAX_LEAF {
@@ -470,43 +525,8 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
         }
         (n / 2, false)
     } else {
-        // Binned SAH along the axis of greatest centroid extent.
-        let mut bin_count = [0usize; N_BINS];
-        let mut bin_bounds = [Bounds3::EMPTY; N_BINS];
         let scale = N_BINS as f32 / extent;
         let bin_of = |c: f32| (((c - cb.min[axis]) * scale) as usize).min(N_BINS - 1);
-        for r in refs.iter() {
-            let b = bin_of(r.centroid[axis]);
-            bin_count[b] += 1;
-            bin_bounds[b] = bin_bounds[b].union(r.bounds);
-        }
-        let mut right_area = [0.0f32; N_BINS];
-        let mut right_count = [0usize; N_BINS];
-        let mut acc = Bounds3::EMPTY;
-        let mut cnt = 0;
-        for i in (1..N_BINS).rev() {
-            acc = acc.union(bin_bounds[i]);
-            cnt += bin_count[i];
-            right_area[i] = acc.surface_area();
-            right_count[i] = cnt;
-        }
-        let mut best = f32::INFINITY;
-        let mut best_split = 0;
-        let mut acc = Bounds3::EMPTY;
-        let mut cnt = 0;
-        for i in 0..N_BINS - 1 {
-            acc = acc.union(bin_bounds[i]);
-            cnt += bin_count[i];
-            if cnt == 0 || right_count[i + 1] == 0 {
-                continue;
-            }
-            let cost =
-                cnt as f32 * acc.surface_area() + right_count[i + 1] as f32 * right_area[i + 1];
-            if cost < best {
-                best = cost;
-                best_split = i;
-            }
-        }
         let total = bounds.surface_area();
         let split_cost = 0.5 + if total > 0.0 { best / total } else { 0.0 };
         // A packet of four triangles costs about 1.2 single tests.

@@ -63,6 +63,9 @@ pub struct PrimInfo {
     pub area_light: u32,
     /// float texture of an alpha mask, or [`NONE`]
     pub alpha: u32,
+    /// medium interface (index into the scene's `medium_interfaces`; 0: the surface does
+    /// not change the medium)
+    pub medium: u32,
 }
 
 /// A set of primitives with its hierarchy (the scene's top level, or an object definition).
@@ -618,6 +621,7 @@ impl Geometry {
         }
         si.material = info.material;
         si.area_light = info.area_light;
+        si.medium_interface = info.medium;
         si.t = hit.t;
         si.time = ray.time;
         si
@@ -715,6 +719,7 @@ mod tests {
                     material: 0,
                     area_light: NONE,
                     alpha: NONE,
+                    medium: 0,
                 })
                 .collect(),
         );

@@ -68,12 +68,14 @@ pub enum Command {
 // The value enums' variants carry no doc comments: clap would list those in the help, which
 // already says what each value means.
 
-/// `--integrator`: `sppm` (stochastic progressive photon mapping) or `path`.
+/// `--integrator`: `sppm` (stochastic progressive photon mapping), `path`, or `volpath`
+/// (the path tracer in participating media).
 #[allow(missing_docs)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum IntegratorChoice {
     Sppm,
     Path,
+    Volpath,
 }
 
 /// `on` or `off`.
@@ -168,7 +170,8 @@ pub struct RenderArgs {
           value_parser = unit_interval, allow_negative_numbers = true)]
     pub cropwindow: Option<Vec<f32>>,
 
-    /// The integrator [default: the scene's; integrators Caustica does not have (bdpt,
+    /// The integrator (volpath: the path tracer in participating media) [default: the
+    /// scene's; integrators Caustica does not have (bdpt,
     /// mlt, ...) fall back to sppm]
     #[arg(
         long,

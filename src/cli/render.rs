@@ -324,7 +324,7 @@ fn render(
 
 fn use_path_tracer(scene: &Scene, args: &RenderArgs) -> bool {
     match args.integrator {
-        Some(i) => i == IntegratorChoice::Path,
+        Some(i) => i != IntegratorChoice::Sppm,
         None => matches!(scene.integrator, IntegratorSettings::Path(_)),
     }
 }
@@ -401,13 +401,18 @@ fn run_path(
     opts: &RenderOptions,
     stop: &AtomicBool,
 ) -> Result<(RenderReport, Settings), sppm::RenderError> {
-    let settings = match &scene.integrator {
+    let mut settings = match &scene.integrator {
         IntegratorSettings::Path(p) => p.clone(),
         IntegratorSettings::Sppm(s) => crate::integrators::path::PathSettings {
             max_depth: s.max_depth,
             ..Default::default()
         },
     };
+    match args.integrator {
+        Some(IntegratorChoice::Volpath) => settings.volumetric = true,
+        Some(IntegratorChoice::Path) => settings.volumetric = false,
+        _ => {}
+    }
     let spp = args.spp.unwrap_or(scene.sampler.pixel_samples);
     let sampler = crate::integrators::make_sampler(scene, spp, args.seed.unwrap_or(0));
     let filter = crate::filters::FilterSampler::new(scene.filter.clone());

@@ -5,6 +5,7 @@ pub mod fpenv;
 pub mod path;
 pub mod sppm;
 pub mod subsurface;
+pub mod volpath;
 
 /// Settings of the `sppm` integrator (pbrt-v3 names and defaults).
 #[derive(Clone, Debug, PartialEq)]

@@ -59,6 +59,8 @@ pub struct PathSettings {
     pub light_strategy: LightStrategy,
     /// `directstrategy` (a Caustica extension: `mis`, `light`, `bsdf`)
     pub direct: DirectStrategy,
+    /// `Integrator "volpath"`: track participating media ([`super::volpath`])
+    pub volumetric: bool,
 }
 
 impl Default for PathSettings {
@@ -68,6 +70,7 @@ impl Default for PathSettings {
             rr_threshold: 1.0,
             light_strategy: LightStrategy::Bvh,
             direct: DirectStrategy::Mis,
+            volumetric: false,
         }
     }
 }
@@ -355,7 +358,13 @@ impl TileTracer<'_> {
                 [0.5, 0.5]
             };
             let p_film = vec2(px as f32 + 0.5 + offset[0], py as f32 + 0.5 + offset[1]);
-            let mut l = if scene.needs_differentials {
+            let mut l = if self.settings.volumetric {
+                let mut ray = scene.camera.generate_ray_main(p_film, lens);
+                if let Some(t) = time {
+                    ray = scene.camera.retime(ray, t);
+                }
+                super::volpath::li(scene, self.settings, self.lights, ray, s)
+            } else if scene.needs_differentials {
                 let mut cr = scene.camera.generate_ray(p_film, lens);
                 if let Some(t) = time {
                     cr = scene.camera.retime_all(cr, t);

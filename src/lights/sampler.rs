@@ -284,7 +284,8 @@ impl LightBvh {
                 at = c0;
             } else {
                 u = ((u - p0) / (1.0 - p0)).min(ONE_MINUS_EPSILON);
-                pmf *= 1.0 - p0;
+                // i1 / (i0 + i1), not 1 − p0: bit for bit what `pmf` computes.
+                pmf *= i1 / (i0 + i1);
                 at = c1;
             }
         }
@@ -486,14 +487,17 @@ impl LightSampler {
                 if *w >= 1.0 {
                     return tree.sample(p, n, u);
                 }
-                let i = if u < *w {
-                    tree.sample(p, n, (u / w).min(ONE_MINUS_EPSILON))?.0
+                // The tree's own choice carries its probability; only the power
+                // distribution's choice needs a second walk down the tree.
+                let (i, tree_pmf) = if u < *w {
+                    tree.sample(p, n, (u / w).min(ONE_MINUS_EPSILON))?
                 } else {
-                    power
+                    let i = power
                         .sample_discrete(((u - w) / (1.0 - w)).min(ONE_MINUS_EPSILON))
-                        .0
+                        .0;
+                    (i, tree.pmf(p, n, i))
                 };
-                let pmf = w * tree.pmf(p, n, i) + (1.0 - w) * power.discrete_pdf(i);
+                let pmf = w * tree_pmf + (1.0 - w) * power.discrete_pdf(i);
                 (pmf > 0.0).then_some((i, pmf))
             }
         }

@@ -53,8 +53,15 @@ impl Homogeneous {
     }
 
     /// Free-flight sample over `ray(t)`, `0 ≤ t < t_end` (see the module header and
-    /// [`MediumSample`]). Uses two random numbers.
+    /// [`MediumSample`]). Uses two random numbers (none for a pure absorber, σs = 0,
+    /// whose pass weight is the exact transmittance).
     pub fn sample(&self, ray: &Ray, t_end: f32, rng: &mut Rng) -> MediumSample {
+        // A pure absorber never scatters: the exact transmittance, no random numbers.
+        if self.sigma_s.is_black() {
+            return MediumSample::Pass {
+                weight: self.tr(ray, t_end),
+            };
+        }
         let sigma_t = self.sigma_t();
         let channel = ((rng.uniform() * 3.0) as usize).min(2);
         let u = rng.uniform();

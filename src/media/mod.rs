@@ -102,6 +102,15 @@ impl Medium {
         }
     }
 
+    /// The scattering coefficient σs at world point `p`.
+    #[inline]
+    pub fn sigma_s_at(&self, p: Vec3) -> Rgb {
+        match self {
+            Medium::Homogeneous(h) => h.sigma_s,
+            Medium::Grid(m) => m.sigma_s() * m.density_at(p),
+        }
+    }
+
     /// Checks the medium's parameters (see [`validate_coefficients`] and
     /// [`DensityGrid::validate`]); the message names the offending parameter.
     pub fn validate(&self) -> Result<(), String> {

@@ -17,6 +17,7 @@ use crate::integrators::IntegratorSettings;
 use crate::lights::Light;
 use crate::materials::Material;
 use crate::shapes::SurfaceInteraction;
+use crate::spectrum::Rgb;
 use crate::textures::Textures;
 use std::path::Path;
 
@@ -79,6 +80,15 @@ pub struct Scene {
     /// the camera or some geometry moves during the shutter (camera rays and photons then
     /// carry a time sample; without motion they take none, so static images do not change)
     pub has_motion: bool,
+    /// participating media (`MakeNamedMedium`)
+    pub media: Vec<crate::media::Medium>,
+    /// (inside, outside) media of the surfaces that separate two media; index 0 stands for
+    /// "no change" (see [`crate::shapes::SurfaceInteraction::medium_interface`])
+    pub medium_interfaces: Vec<[u32; 2]>,
+    /// the medium each light sits in ([`NONE`](crate::shapes::NONE): vacuum)
+    pub light_media: Vec<u32>,
+    /// the medium the camera sits in
+    pub camera_medium: u32,
 }
 
 impl Scene {
@@ -94,7 +104,76 @@ impl Scene {
     pub fn occluded(&self, ray: &Ray) -> bool {
         self.geometry.occluded(ray)
     }
+
+    /// True when the surface at `si` has no material (`Material ""`): rays pass through it.
+    #[inline]
+    pub fn is_boundary(&self, si: &SurfaceInteraction) -> bool {
+        si.material == crate::shapes::NONE || self.materials[si.material as usize].is_interface()
+    }
+
+    /// True when the scene has participating media (only then do integrators track them).
+    #[inline]
+    pub fn has_media(&self) -> bool {
+        !self.media.is_empty()
+    }
+
+    /// The medium a ray leaving `si` in direction `w` travels in, when it was in `current`
+    /// before: the side of the surface's interface that `w` points to (the geometric
+    /// normal's side is the outside), or `current` for a surface that separates nothing.
+    #[inline]
+    pub fn medium_after(
+        &self,
+        si: &SurfaceInteraction,
+        w: crate::geometry::Vec3,
+        current: u32,
+    ) -> u32 {
+        if si.medium_interface == 0 {
+            return current;
+        }
+        let [inside, outside] = self.medium_interfaces[si.medium_interface as usize];
+        if w.dot(si.n) > 0.0 {
+            outside
+        } else {
+            inside
+        }
+    }
+
+    /// Transmittance along the shadow ray `ray` (from its origin to `ray.at(ray.t_max)`)
+    /// that starts in `medium`: zero if a surface with a material blocks it, else the
+    /// product of the media's transmittances over the pieces between the material-less
+    /// boundaries it crosses (pbrt-v3's `VisibilityTester::Tr`).
+    pub fn transmittance(&self, ray: &Ray, medium: u32, rng: &mut crate::sampling::Rng) -> Rgb {
+        let mut tr = Rgb::WHITE;
+        let mut ray = *ray;
+        let mut medium = medium;
+        let target = ray.at(ray.t_max);
+        for _ in 0..MAX_BOUNDARY_CROSSINGS {
+            let hit = self.intersect(&ray);
+            if let Some(si) = &hit {
+                if !self.is_boundary(si) {
+                    return Rgb::BLACK;
+                }
+            }
+            if medium != crate::shapes::NONE {
+                let t_end = hit.as_ref().map_or(ray.t_max, |si| si.t);
+                tr *= self.media[medium as usize].tr(&ray, t_end, rng);
+                if tr.is_black() {
+                    return tr;
+                }
+            }
+            let Some(si) = hit else {
+                return tr;
+            };
+            medium = self.medium_after(&si, ray.d, medium);
+            ray = si.spawn_ray_to(target);
+        }
+        Rgb::BLACK
+    }
 }
+
+/// Boundaries a shadow ray may cross before it counts as blocked (a guard against rays
+/// that creep along a surface; real scenes cross a handful).
+const MAX_BOUNDARY_CROSSINGS: usize = 64;
 
 /// Load a scene file (and its includes).
 pub fn load_file(path: &Path) -> Result<Scene, SceneError> {

@@ -42,6 +42,9 @@ pub struct SurfaceInteraction {
     pub material: u32,
     /// area light index, or [`NONE`]
     pub area_light: u32,
+    /// medium interface of the surface (index into the scene's `medium_interfaces`; 0: the
+    /// surface does not change the medium)
+    pub medium_interface: u32,
     /// time of the ray that found the hit (rays leaving the surface keep it)
     pub time: f32,
 }

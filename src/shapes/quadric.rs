@@ -693,6 +693,7 @@ impl Quadric {
             wo: -ray.d.normalize_near_unit(),
             material: NONE,
             area_light: NONE,
+            medium_interface: 0,
             time: ray.time,
         })
     }

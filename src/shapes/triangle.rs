@@ -200,6 +200,7 @@ impl TriangleMesh {
             wo: -ray.d.normalize_near_unit(),
             material: NONE,
             area_light: NONE,
+            medium_interface: 0,
             time: ray.time,
         }
     }

@@ -3,12 +3,19 @@
 //! bounces; one-light MIS direct lighting at every vertex; a visible point at the first
 //! diffuse vertex (or glossy at the last depth); Russian roulette on the throughput.
 
+use super::volume::VolumePoint;
 use super::{PixelState, SppmContext, VisiblePoint};
 use crate::bsdf::{Lobe, TransportMode, DIFFUSE, GLOSSY, REFLECTION, TRANSMISSION};
+use crate::geometry::Ray;
 use crate::geometry::{vec2, Bounds3, Vec3};
+use crate::integrators::direct::DirectStrategy;
 use crate::integrators::direct::{bsdf_at, escaped_le, sample_one_light, surface_le};
+use crate::integrators::volpath::{light_sample_media, Scatterer};
 use crate::materials::TexDiffs;
+use crate::media::MediumSample;
 use crate::sampling::samplers::HaltonSampler;
+use crate::sampling::Rng;
+use crate::shapes::NONE;
 use crate::spectrum::Rgb;
 
 /// Most consecutive interface (no-material) surfaces a ray passes before it is dropped.
@@ -85,6 +92,7 @@ pub fn trace_tile(
     scratch: &mut TileScratch,
     pixels: &[PixelState],
     vps: &mut [VisiblePoint],
+    vvps: &mut [VolumePoint],
 ) -> TileOutput {
     let _flush = crate::integrators::fpenv::FlushDenormals::new();
     let scene = ctx.scene;
@@ -137,8 +145,27 @@ pub fn trace_tile(
             let mut crossings = 0u32;
             let mut path_len = 0.0f32;
             vps[k] = VisiblePoint::default();
+            let media = scene.has_media();
+            let mut medium = scene.camera_medium;
+            let mut rng = media.then(|| pixel_rng(ctx, px, py, iteration));
+            if media {
+                vvps[k] = VolumePoint::default();
+            }
             while depth < max_depth {
-                let Some(si) = scene.intersect(&ray) else {
+                let hit = scene.intersect(&ray);
+                if let (true, Some(rng)) = (medium != NONE, rng.as_mut()) {
+                    let t_end = hit.as_ref().map_or(f32::INFINITY, |si| si.t);
+                    let seg = Segment {
+                        medium,
+                        ray: &ray,
+                        t_end,
+                        depth,
+                    };
+                    if !seg.trace(ctx, &mut beta, &mut ld, sampler, rng, &mut vvps[k]) {
+                        break;
+                    }
+                }
+                let Some(si) = hit else {
                     if depth == 0 || specular_bounce {
                         ld += beta * escaped_le(scene, &ray);
                     }
@@ -160,6 +187,7 @@ pub fn trace_tile(
                     if crossings > MAX_INTERFACE_CROSSINGS {
                         break;
                     }
+                    medium = scene.medium_after(&si, ray.d, medium);
                     ray = si.spawn_ray(ray.d);
                     continue;
                 }
@@ -171,15 +199,28 @@ pub fn trace_tile(
                 let u_light = sampler.get_2d();
                 let u_scatter = sampler.get_2d();
                 ld += beta
-                    * sample_one_light(
-                        scene,
-                        &ctx.direct_lights,
-                        &si,
-                        &bsdf.view(),
-                        u_choice,
-                        u_light,
-                        u_scatter,
-                    );
+                    * match rng.as_mut() {
+                        // In media: a light sample with the transmittance to the light.
+                        Some(rng) => light_sample_media(
+                            scene,
+                            &ctx.direct_lights,
+                            &Scatterer::Surface(&si, &bsdf.view()),
+                            medium,
+                            u_choice,
+                            u_light,
+                            DirectStrategy::Light,
+                            rng,
+                        ),
+                        None => sample_one_light(
+                            scene,
+                            &ctx.direct_lights,
+                            &si,
+                            &bsdf.view(),
+                            u_choice,
+                            u_light,
+                            u_scatter,
+                        ),
+                    };
                 let is_diffuse = bsdf.num_components(DIFFUSE | REFLECTION | TRANSMISSION) > 0;
                 let is_glossy = bsdf.num_components(GLOSSY | REFLECTION | TRANSMISSION) > 0;
                 if is_diffuse || (is_glossy && depth == max_depth - 1) {
@@ -228,6 +269,7 @@ pub fn trace_tile(
                     if !beta.is_finite() {
                         break;
                     }
+                    medium = scene.medium_after(&si, bs.wi, medium);
                     ray = si.spawn_ray(bs.wi);
                 }
                 depth += 1;
@@ -241,4 +283,75 @@ pub fn trace_tile(
         }
     }
     out
+}
+
+/// The media's random numbers for pixel (px, py) in `iteration` (their count is unbounded,
+/// so they come from a stream of their own, seeded by the pixel, the iteration and the seed).
+fn pixel_rng(ctx: &SppmContext<'_>, px: usize, py: usize, iteration: u32) -> Rng {
+    use crate::sampling::samplers::mix64;
+    let key = ((py as u64) << 40) ^ ((px as u64) << 20) ^ u64::from(iteration);
+    Rng::new(mix64(
+        key ^ mix64(ctx.settings.seed.wrapping_add(0x006d_6564_6961)),
+    ))
+}
+
+/// A camera ray's segment through a medium, up to the surface it hits at `t_end`.
+struct Segment<'a> {
+    medium: u32,
+    ray: &'a Ray,
+    t_end: f32,
+    depth: u32,
+}
+
+impl Segment<'_> {
+    /// Samples the segment: passing through scales β (true: go on to the surface);
+    /// a scattering event adds its direct light (a light sample through the phase
+    /// function, with the transmittance to the light) and records the pixel's volume
+    /// visible point there (false: the path ends, as at a surface visible point).
+    fn trace(
+        &self,
+        ctx: &SppmContext<'_>,
+        beta: &mut Rgb,
+        ld: &mut Rgb,
+        sampler: &mut HaltonSampler,
+        rng: &mut Rng,
+        vvp: &mut VolumePoint,
+    ) -> bool {
+        let scene = ctx.scene;
+        let medium = &scene.media[self.medium as usize];
+        match medium.sample(self.ray, self.t_end, rng) {
+            MediumSample::Absorbed => false,
+            MediumSample::Pass { weight } => {
+                *beta *= weight;
+                !beta.is_black()
+            }
+            MediumSample::Scatter { p, weight, .. } => {
+                *beta *= weight;
+                let wo = -self.ray.d.normalize();
+                let phase = medium.phase();
+                let (u_choice, u_light) = (sampler.get_1d(), sampler.get_2d());
+                let at = Scatterer::Medium { p, wo, phase };
+                *ld += *beta
+                    * light_sample_media(
+                        scene,
+                        &ctx.direct_lights,
+                        &at,
+                        self.medium,
+                        u_choice,
+                        u_light,
+                        DirectStrategy::Light,
+                        rng,
+                    );
+                if self.depth < ctx.settings.max_depth && beta.is_finite() {
+                    *vvp = VolumePoint {
+                        p,
+                        wo,
+                        beta: *beta,
+                        g: phase.g,
+                    };
+                }
+                false
+            }
+        }
+    }
 }

@@ -13,6 +13,7 @@ use super::photon_lights::{LightTally, PhotonLights};
 use super::photon_pass::{self, PhotonStats};
 use super::state::{self, Checkpoint, Pixels};
 use super::update::{self, PixelStats};
+use super::volume::{VolumePhoton, VolumePoint, VolumeState};
 use super::{
     form_image, split_tiles, DepositMode, LightReport, PixelAtomics, PixelState, RadiusStats,
     RenderError, RenderOptions, RenderReport, SppmContext, TiledPixels, VisiblePoint,
@@ -70,6 +71,8 @@ pub struct Sppm<'a> {
     /// the global schedule's fixed-point sums of the iterations' estimates (tile order);
     /// empty under the per-pixel schedule
     sums: Vec<[i128; 3]>,
+    /// the volume visible points and statistics (scenes with media only)
+    vol: Option<VolumeState>,
     /// scene and settings, as checkpoints record them
     identity: state::Identity,
     /// what the render did so far (`iterations`: those of this shard completed)
@@ -113,12 +116,28 @@ impl<'a> Sppm<'a> {
                 "shards need the global radius schedule (--radius-schedule global): under the per-pixel schedule every iteration builds on the ones before".into(),
             ));
         }
+        let media = scene.has_media();
+        if media && (global || opts.checkpoint.is_some() || opts.resume.is_some()) {
+            return Err(RenderError::Scene(
+                "scenes with participating media render with the per-pixel radius schedule, without checkpoints or shards (not yet supported with media)".into(),
+            ));
+        }
+        let vol_bytes = if media {
+            VolumeState::BYTES_PER_PIXEL
+        } else {
+            0
+        };
         memory::check(
             n as u128,
-            bytes_per_pixel(opts.deposit, global) as u128,
+            (bytes_per_pixel(opts.deposit, global) + vol_bytes) as u128,
             &what,
         )
         .map_err(RenderError::Scene)?;
+        let vol = if media {
+            Some(VolumeState::new(n, settings.radius).map_err(RenderError::Scene)?)
+        } else {
+            None
+        };
         let fail = |e: String| RenderError::Scene(e);
         let stats = PixelStats {
             radius: settings.radius,
@@ -179,6 +198,7 @@ impl<'a> Sppm<'a> {
             // Under the global schedule iterations are independent: no adaptation.
             photon_lights: PhotonLights::new(&scene.lights, settings.adaptive_lights && !global),
             sums,
+            vol,
             identity: state::Identity {
                 settings: state::settings_identity(settings, opts),
                 ..opts.identity.clone()
@@ -269,15 +289,23 @@ impl<'a> Sppm<'a> {
     fn camera_pass(&mut self, iter: u32, abort: &Abort<'_>) -> Option<TileOutput> {
         let tiles = &self.layout.tiles;
         let vp = split_tiles(&mut self.vps, tiles);
+        // Without media every tile gets an empty slice of volume points (never touched).
+        let vvp: Vec<&mut [VolumePoint]> = match self.vol.as_mut() {
+            Some(vol) => split_tiles(&mut vol.points, tiles),
+            None => tiles
+                .iter()
+                .map(|_| <&mut [VolumePoint]>::default())
+                .collect(),
+        };
         let pixels = &self.pixels;
         let ctx = &self.ctx;
         let base = &self.base_sampler;
         let out = tiles
             .par_iter()
             .zip(self.scratch.par_iter_mut())
-            .zip(vp.into_par_iter())
+            .zip(vp.into_par_iter().zip(vvp.into_par_iter()))
             .enumerate()
-            .map(|(ti, ((tile, sc), v))| {
+            .map(|(ti, ((tile, sc), (v, vv)))| {
                 if abort.now() {
                     return None;
                 }
@@ -292,6 +320,7 @@ impl<'a> Sppm<'a> {
                     sc,
                     p,
                     v,
+                    vv,
                 ))
             })
             .reduce(|| Some(TileOutput::default()), |a, b| Some(a?.merge(b?)))?;
@@ -349,8 +378,10 @@ impl<'a> Sppm<'a> {
         let lobes = lobes(&self.scratch);
         let (ctx, atomics, ppi) = (&self.ctx, &self.atomics, self.ctx.photons_per_iteration);
         let mut total = (PhotonStats::default(), LightTally::new(n_lights));
-        if ctx.grid.entry_count() > 0 {
-            let chunks: Vec<Option<(PhotonStats, LightTally)>> = (0..ppi
+        let volume = self.vol.as_ref().is_some_and(|v| v.count() > 0);
+        let mut events = Vec::new();
+        if ctx.grid.entry_count() > 0 || volume {
+            let chunks: Vec<Option<(PhotonStats, LightTally, Vec<VolumePhoton>)>> = (0..ppi
                 .div_ceil(PHOTON_CHUNK as u64))
                 .into_par_iter()
                 .map(|c| {
@@ -360,6 +391,7 @@ impl<'a> Sppm<'a> {
                     let _flush = fpenv::FlushDenormals::new();
                     let mut s = PhotonStats::default();
                     let mut tally = LightTally::new(n_lights);
+                    let mut vev = Vec::new();
                     let lo = c * PHOTON_CHUNK as u64;
                     for k in lo..(lo + PHOTON_CHUNK as u64).min(ppi) {
                         photon_pass::trace_photon(
@@ -371,19 +403,30 @@ impl<'a> Sppm<'a> {
                             |p, wi, b, s| {
                                 photon_pass::deposit_atomic(ctx, p, wi, b, vps, &lobes, atomics, s)
                             },
+                            |e| {
+                                if volume {
+                                    vev.push(e)
+                                }
+                            },
                         );
                     }
-                    Some((s, tally))
+                    Some((s, tally, vev))
                 })
                 .collect();
             for c in chunks {
-                let Some((s, t)) = c else {
+                let Some((s, t, v)) = c else {
                     self.clear_atomics();
                     return None;
                 };
                 total.0 = total.0.merge(s);
                 total.1.add(&t);
+                events.extend(v);
             }
+        }
+        if let Some(vol) = self.vol.as_mut() {
+            let (checks, deposits) = vol.gather(&events);
+            total.0.checks += checks;
+            total.0.deposits += deposits;
         }
         for (a, acc) in self.atomics.iter().zip(self.accum.iter_mut()) {
             let m = a.m.load(Ordering::Relaxed);
@@ -418,7 +461,9 @@ impl<'a> Sppm<'a> {
         let t2 = Instant::now();
         let n_lights = self.ctx.scene.lights.len();
         let mut total = (PhotonStats::default(), LightTally::new(n_lights));
-        let Some(shape) = shape else {
+        let volume = self.vol.as_ref().is_some_and(|v| v.count() > 0);
+        // Without surface visible points the surface hits go nowhere (an empty grid).
+        let Some(shape) = shape.or_else(|| volume.then(GridShape::empty)) else {
             return Some(total);
         };
         if self.photon_lights.adapts() {
@@ -433,10 +478,17 @@ impl<'a> Sppm<'a> {
                 return None;
             };
             let mut hits = Vec::with_capacity(chunks.len());
-            for (h, s, t) in chunks {
+            let mut events = Vec::new();
+            for (h, v, s, t) in chunks {
                 total.0 = total.0.merge(s);
                 total.1.add(&t);
                 hits.push(h);
+                events.extend(v);
+            }
+            if let Some(vol) = self.vol.as_mut() {
+                let (checks, deposits) = vol.gather(&events);
+                total.0.checks += checks;
+                total.0.deposits += deposits;
             }
             self.bins.build(&shape, &hits);
             let lobes = lobes(&self.scratch);
@@ -470,8 +522,16 @@ impl<'a> Sppm<'a> {
         lo: u64,
         hi: u64,
         abort: &Abort<'_>,
-    ) -> Option<Vec<(Vec<gather::PhotonHit>, PhotonStats, LightTally)>> {
+    ) -> Option<
+        Vec<(
+            Vec<gather::PhotonHit>,
+            Vec<VolumePhoton>,
+            PhotonStats,
+            LightTally,
+        )>,
+    > {
         let (ctx, covered) = (&self.ctx, &self.covered);
+        let volume = self.vol.as_ref().is_some_and(|v| v.count() > 0);
         let n_lights = ctx.scene.lights.len();
         (0..(hi - lo).div_ceil(PHOTON_CHUNK as u64))
             .into_par_iter()
@@ -484,6 +544,7 @@ impl<'a> Sppm<'a> {
                 let mut tally = LightTally::new(n_lights);
                 let start = lo + c * PHOTON_CHUNK as u64;
                 let mut hits = Vec::with_capacity(PHOTON_CHUNK * 2);
+                let mut vev = Vec::new();
                 for k in start..(start + PHOTON_CHUNK as u64).min(hi) {
                     photon_pass::trace_photon(
                         ctx,
@@ -499,9 +560,14 @@ impl<'a> Sppm<'a> {
                             }
                             inside && covered.contains(cell)
                         },
+                        |e| {
+                            if volume {
+                                vev.push(e)
+                            }
+                        },
                     );
                 }
-                Some((hits, s, tally))
+                Some((hits, vev, s, tally))
             })
             .collect()
     }
@@ -534,7 +600,8 @@ impl<'a> Sppm<'a> {
                 bad
             })
             .sum();
-        self.report.non_finite_samples += dropped + tiles.non_finite;
+        let vol_dropped = self.vol.as_mut().map_or(0, |v| v.update());
+        self.report.non_finite_samples += dropped + vol_dropped + tiles.non_finite;
     }
 
     /// The global schedule's update: this iteration's estimate at each pixel, direct light
@@ -590,15 +657,28 @@ impl<'a> Sppm<'a> {
                 .collect();
             return self.layout.to_row_major(&px);
         }
-        form_image(
+        let surface = form_image(
             &self.layout,
             &self.pixels,
             self.report.iterations,
             self.ctx.photons_per_iteration,
-        )
-        .into_iter()
-        .map(|c| c * scale)
-        .collect()
+        );
+        let Some(vol) = &self.vol else {
+            return surface.into_iter().map(|c| c * scale).collect();
+        };
+        let photons = self.report.iterations.max(1) as f64 * self.ctx.photons_per_iteration as f64;
+        let v: Vec<Rgb> = vol
+            .stats
+            .par_iter()
+            .with_min_len(4096)
+            .map(|s| super::volume::estimate_volume(s, photons))
+            .collect();
+        let v = self.layout.to_row_major(&v);
+        surface
+            .into_iter()
+            .zip(v)
+            .map(|(a, b)| (a + b) * scale)
+            .collect()
     }
 
     /// Writes `img` to every output.

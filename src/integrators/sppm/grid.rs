@@ -60,6 +60,15 @@ impl GridShape {
         Self::from_bounds(n_pixels, bounds, max_r)
     }
 
+    /// A shape that contains no point (for an iteration without surface visible points).
+    pub fn empty() -> GridShape {
+        GridShape {
+            bounds: Bounds3::EMPTY,
+            res: [1; 3],
+            hash_size: 1,
+        }
+    }
+
     /// The shape for visible-point boxes with union `bounds` and largest radius `max_r`
     /// (computed by the caller, e.g. while the visible points were made).
     pub fn from_bounds(n_pixels: usize, bounds: Bounds3, max_r: f32) -> Option<GridShape> {

@@ -17,6 +17,7 @@ pub mod photon_lights;
 pub mod photon_pass;
 pub mod state;
 pub mod update;
+pub mod volume;
 
 use crate::bsdf::BsdfFrame;
 use crate::film::PixelBounds;

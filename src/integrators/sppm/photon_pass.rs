@@ -6,7 +6,9 @@
 use super::{PixelAtomics, SppmContext, VisiblePoint};
 use crate::bsdf::{BsdfRef, TransportMode, ALL};
 use crate::integrators::direct::bsdf_at;
+use crate::media::MediumSample;
 use crate::sampling::radical_inverse;
+use crate::shapes::NONE;
 use crate::spectrum::Rgb;
 use std::sync::atomic::Ordering;
 
@@ -109,6 +111,33 @@ pub fn seeded(u: f32, seed: u64, dim: usize) -> f32 {
     v.min(crate::sampling::ONE_MINUS_EPSILON)
 }
 
+/// The medium a photon leaves its light in. Lights at infinity (infinite and distant) emit
+/// from outside the scene, beyond every medium boundary, whatever medium they were declared
+/// in: the photon is in the medium on the near side of the first boundary it meets (none
+/// met: the declared one).
+fn emission_medium(
+    scene: &crate::scene::Scene,
+    light: &crate::lights::Light,
+    ray: &crate::geometry::Ray,
+    declared: u32,
+) -> u32 {
+    if !matches!(
+        light,
+        crate::lights::Light::Infinite { .. } | crate::lights::Light::Distant { .. }
+    ) {
+        return declared;
+    }
+    let Some(hit) = scene.geometry.intersect(ray) else {
+        return declared;
+    };
+    let si = scene.geometry.interaction(ray, &hit);
+    if si.medium_interface == 0 {
+        return declared;
+    }
+    // The side the ray arrives from: the opposite of the side it would leave towards.
+    scene.medium_after(&si, -ray.d, declared)
+}
+
 /// Trace photon `k` of `iteration`; `on_hit(p, wi, β)` is called at every hit from the
 /// second on (where the photon is deposited) and says whether a visible point can see it
 /// there, which `tally` records for the photon's light.
@@ -120,6 +149,7 @@ pub fn trace_photon(
     stats: &mut PhotonStats,
     tally: &mut super::photon_lights::LightTally,
     mut on_hit: impl FnMut(crate::geometry::Vec3, crate::geometry::Vec3, Rgb, &mut PhotonStats) -> bool,
+    mut on_medium: impl FnMut(super::volume::VolumePhoton),
 ) {
     let scene = ctx.scene;
     let h = iteration as u64 * ctx.photons_per_iteration + k;
@@ -162,8 +192,49 @@ pub fn trace_photon(
     let mut depth = 0u32;
     let mut crossings = 0u32;
     let mut bsdf = crate::bsdf::Bsdf::empty(TransportMode::Importance);
+    let mut medium = scene.light_media.get(light_idx).copied().unwrap_or(NONE);
+    if scene.has_media() {
+        medium = emission_medium(scene, light, &ray, medium);
+    }
+    let mut rng = scene.has_media().then(|| {
+        crate::sampling::Rng::new(crate::sampling::samplers::mix64(h ^ seed.rotate_left(17)))
+    });
     while depth < ctx.settings.max_depth {
-        let Some(hit) = scene.geometry.intersect(&ray) else {
+        let hit = scene.geometry.intersect(&ray);
+        if let (true, Some(rng)) = (medium != NONE, rng.as_mut()) {
+            let t_end = hit.as_ref().map_or(f32::INFINITY, |h| h.t);
+            let m = &scene.media[medium as usize];
+            match m.sample(&ray, t_end, rng) {
+                MediumSample::Absorbed => break,
+                MediumSample::Pass { weight } => beta *= weight,
+                MediumSample::Scatter { p, weight, .. } => {
+                    let b_new = beta * weight;
+                    let wi = -ray.d.normalize();
+                    if depth > 0 {
+                        let phi = b_new.safe_div(m.sigma_s_at(p));
+                        if phi.is_finite() && !phi.is_black() {
+                            on_medium(super::volume::VolumePhoton { p, wi, phi });
+                        }
+                    }
+                    let lum = beta.luminance();
+                    if !(lum > 0.0) || !b_new.is_finite() {
+                        break;
+                    }
+                    let q = (1.0 - b_new.luminance() / lum).max(0.0);
+                    let (u_dir, u_rr) = ([ri(dim), ri(dim + 1)], ri(dim + 2));
+                    dim += 3;
+                    if u_rr < q {
+                        break;
+                    }
+                    beta = b_new / (1.0 - q);
+                    let (w, _) = m.phase().sample_p(wi, u_dir);
+                    ray = crate::geometry::Ray::new(p, w, f32::INFINITY).at_time(ray.time);
+                    depth += 1;
+                    continue;
+                }
+            }
+        }
+        let Some(hit) = hit else {
             break;
         };
         let si = scene.geometry.interaction(&ray, &hit);
@@ -179,6 +250,7 @@ pub fn trace_photon(
             if crossings > super::camera_pass::MAX_INTERFACE_CROSSINGS {
                 break;
             }
+            medium = scene.medium_after(&si, ray.d, medium);
             ray = si.spawn_ray(ray.d);
             continue;
         }
@@ -210,6 +282,7 @@ pub fn trace_photon(
             break;
         }
         beta = b_new / (1.0 - q);
+        medium = scene.medium_after(&si, bs.wi, medium);
         ray = si.spawn_ray(bs.wi);
         depth += 1;
     }

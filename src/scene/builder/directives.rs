@@ -59,15 +59,8 @@ impl ParserTarget for Builder {
             D::ObjectBegin(name) => self.object_begin(name, loc),
             D::ObjectEnd => self.object_end(loc),
             D::ObjectInstance(name) => self.object_instance(name, loc),
-            D::MakeNamedMedium(_, params) => {
-                params.mark_all_used();
-                self.warn_media(loc);
-                Ok(())
-            }
-            D::MediumInterface(_, _) => {
-                self.warn_media(loc);
-                Ok(())
-            }
+            D::MakeNamedMedium(name, params) => self.make_named_medium(name, &params, loc, dir),
+            D::MediumInterface(inside, outside) => self.medium_interface(&inside, &outside, loc),
         }
     }
 }
@@ -248,6 +241,7 @@ impl Builder {
             camera_to_world,
         ));
         self.camera_dir = dir.to_path_buf();
+        self.camera_medium = self.gs.medium[1];
         Ok(())
     }
 
@@ -453,14 +447,5 @@ impl Builder {
         let k = (self.geometry.instances.len() - 1) as u32;
         self.add_prim(ShapeRef::Instance(k), NONE, NONE);
         Ok(())
-    }
-
-    /// `MakeNamedMedium` and `MediumInterface`: media are ignored, with one warning.
-    fn warn_media(&mut self, loc: &Loc) {
-        self.warn_once(
-            "media",
-            loc,
-            "participating media are ignored (SPPM does not simulate them, as in pbrt-v3)",
-        );
     }
 }

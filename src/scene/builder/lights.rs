@@ -71,6 +71,7 @@ impl Builder {
         if let Some(l) = light {
             self.lights.push(l);
             self.light_locs.push(loc.clone());
+            self.light_media.push(self.light_medium());
             self.check_unused(ps, &format!("light \"{ty}\""));
         }
         Ok(())

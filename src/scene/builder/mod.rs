@@ -11,6 +11,7 @@
 mod directives;
 mod lights;
 mod materials;
+mod media;
 mod options;
 mod shapes;
 mod textures;
@@ -59,6 +60,8 @@ struct GraphicsState {
     named_materials: Rc<HashMap<String, Rc<MaterialDesc>>>,
     float_textures: Rc<HashMap<String, u32>>,
     spectrum_textures: Rc<HashMap<String, u32>>,
+    /// `MediumInterface`: (inside, outside) medium ids, NONE for vacuum
+    medium: [u32; 2],
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -115,6 +118,15 @@ pub struct Builder {
     pub(crate) source_hash: u64,
     /// subsurface profile tables by (g, η) bits
     bssrdf_tables: HashMap<(u32, u32), Arc<crate::bssrdf::BssrdfTable>>,
+    /// `MakeNamedMedium`: the media and their names
+    media: Vec<crate::media::Medium>,
+    named_media: HashMap<String, u32>,
+    /// medium interfaces of shapes (index 0: none)
+    interfaces: Vec<[u32; 2]>,
+    /// the medium of each light of `lights`
+    light_media: Vec<u32>,
+    /// the camera's medium
+    camera_medium: u32,
 }
 
 const UNKNOWN_TEXTURE: u32 = u32::MAX - 1;
@@ -138,6 +150,7 @@ impl Builder {
                 named_materials: Rc::new(HashMap::new()),
                 float_textures: Rc::new(HashMap::new()),
                 spectrum_textures: Rc::new(HashMap::new()),
+                medium: [NONE, NONE],
             },
             stack: Vec::new(),
             named_coords: HashMap::new(),
@@ -166,6 +179,11 @@ impl Builder {
             transform_times: (0.0, 1.0),
             camera_motion: None,
             bssrdf_tables: HashMap::new(),
+            media: Vec::new(),
+            named_media: HashMap::new(),
+            interfaces: vec![[NONE, NONE]],
+            light_media: Vec::new(),
+            camera_medium: NONE,
             light_locs: Vec::new(),
             source_hash: crate::integrators::sppm::state::FNV_START,
         }

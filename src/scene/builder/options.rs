@@ -54,6 +54,10 @@ impl Builder {
             source_hash: self.source_hash,
             has_motion,
             warnings: self.warnings,
+            media: self.media,
+            medium_interfaces: self.interfaces,
+            light_media: self.light_media,
+            camera_medium: self.camera_medium,
         })
     }
 
@@ -381,7 +385,8 @@ impl Builder {
             None => IntegratorSettings::Sppm(SppmSettings::default()),
             Some(i) => match i.ty.as_str() {
                 "sppm" => self.sppm_settings(&i)?,
-                "path" => self.path_settings(&i)?,
+                "path" => self.path_settings(&i, false)?,
+                "volpath" => self.path_settings(&i, true)?,
                 other => {
                     i.params.mark_all_used();
                     self.warn_once(
@@ -449,7 +454,11 @@ impl Builder {
     }
 
     /// `Integrator "path"`.
-    fn path_settings(&mut self, i: &OptionDesc) -> Result<IntegratorSettings, SceneError> {
+    fn path_settings(
+        &mut self,
+        i: &OptionDesc,
+        volumetric: bool,
+    ) -> Result<IntegratorSettings, SceneError> {
         let ps = &i.params;
         let md = ps.int_or("maxdepth", 5)?;
         let rr = ps.float_or("rrthreshold", 1.0)?;
@@ -471,8 +480,9 @@ impl Builder {
             rr_threshold: rr,
             light_strategy,
             direct,
+            volumetric,
         };
-        self.check_unused(&i.params, "integrator \"path\"");
+        self.check_unused(&i.params, &format!("integrator \"{}\"", i.ty));
         Ok(IntegratorSettings::Path(settings))
     }
 

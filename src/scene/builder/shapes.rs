@@ -95,6 +95,7 @@ impl Builder {
             material,
             area_light,
             alpha: NONE,
+            medium: self.shape_interface(),
         };
         match &mut self.current_object {
             Some((_, prims)) => prims.push(info),
@@ -171,6 +172,7 @@ impl Builder {
                         area,
                     });
                     self.light_locs.push(self.area_light_loc());
+                    self.light_media.push(self.light_medium());
                     (self.lights.len() - 1) as u32
                 }
                 None => NONE,
@@ -456,6 +458,7 @@ impl Builder {
                     area,
                 });
                 self.light_locs.push(self.area_light_loc());
+                self.light_media.push(self.light_medium());
                 (self.lights.len() - 1) as u32
             }
             None => NONE,
