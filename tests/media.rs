@@ -100,6 +100,22 @@ fn bad_media_are_located_errors() {
     assert!(e.contains("unknown medium type \"foam\""), "{e}");
     let e = error_of(&world("MakeNamedMedium \"m\" \"rgb sigma_a\" [1 1 1]"));
     assert!(e.contains("no \"string type\""), "{e}");
+    let e = error_of("Integrator \"sppm\" \"float volumeradius\" -1\nWorldBegin\nWorldEnd\n");
+    assert!(
+        e.contains("media.pbrt:1:") && e.contains("volumeradius"),
+        "{e}"
+    );
+    // The volume radius defaults to four times the radius, and the parameter sets it.
+    let s = scene("Integrator \"sppm\" \"float radius\" 0.5\nWorldBegin\nWorldEnd\n");
+    match &s.integrator {
+        IntegratorSettings::Sppm(p) => assert_eq!(p.initial_volume_radius(), 2.0),
+        other => panic!("{other:?}"),
+    }
+    let s = scene("Integrator \"sppm\" \"float volumeradius\" 0.3\nWorldBegin\nWorldEnd\n");
+    match &s.integrator {
+        IntegratorSettings::Sppm(p) => assert_eq!(p.initial_volume_radius(), 0.3),
+        other => panic!("{other:?}"),
+    }
 }
 
 /// An orthographic view of an emitting wall 5 units away through an absorbing medium
@@ -274,16 +290,16 @@ WorldEnd
     )
 }
 
-/// The boundary of the fog: a box from (−0.95, 0.02, −0.95) to (0.95, 1.9, 0.95), normals out.
-const FOG_BOUNDARY: &str = r#"Shape "trianglemesh" "integer indices" [0 2 1 0 3 2  4 5 6 4 6 7  0 1 5 0 5 4  2 3 7 2 7 6  0 4 7 0 7 3  1 2 6 1 6 5]
-  "point P" [-0.95 0.02 -0.95  0.95 0.02 -0.95  0.95 0.02 0.95  -0.95 0.02 0.95
-             -0.95 1.9 -0.95  0.95 1.9 -0.95  0.95 1.9 0.95  -0.95 1.9 0.95]"#;
+/// The boundary of the fog: a sphere of radius 0.92 in the middle of the room (its
+/// normals point out, so that rays entering it take the inside medium).
+const FOG_BOUNDARY: &str = r#"Translate 0 1 0
+Shape "sphere" "float radius" 0.92"#;
 
 #[test]
 #[ignore = "slow in debug builds; run with --release --include-ignored"]
 fn sppm_matches_volpath_in_a_homogeneous_fog_box() {
     let s = scene(&fog_box(
-        r#""string type" "homogeneous" "rgb sigma_a" [0.05 0.1 0.2] "rgb sigma_s" [0.6 0.5 0.4] "float g" 0.4"#,
+        r#""string type" "homogeneous" "rgb sigma_a" [0.1 0.15 0.2] "rgb sigma_s" [1.8 1.5 1.2] "float g" 0.4"#,
         FOG_BOUNDARY,
     ));
     let a = sppm_image(&s, 128, 40_000, 0.08, 6);
@@ -310,7 +326,7 @@ fn sppm_matches_volpath_in_a_heterogeneous_smoke_box() {
         }
     }
     let medium = format!(
-        r#""string type" "heterogeneous" "rgb sigma_a" [0.1 0.1 0.1] "rgb sigma_s" [0.8 0.7 0.6] "float g" 0.2 "integer nx" 4 "integer ny" 4 "integer nz" 4 "point p0" [-0.95 0.02 -0.95] "point p1" [0.95 1.9 0.95] "float density" [{}]"#,
+        r#""string type" "heterogeneous" "rgb sigma_a" [0.1 0.1 0.1] "rgb sigma_s" [1.6 1.4 1.2] "float g" 0.2 "integer nx" 4 "integer ny" 4 "integer nz" 4 "point p0" [-0.92 0.08 -0.92] "point p1" [0.92 1.92 0.92] "float density" [{}]"#,
         d.join(" ")
     );
     let s = scene(&fog_box(&medium, FOG_BOUNDARY));

@@ -197,6 +197,11 @@ pub struct RenderArgs {
           help_heading = "SPPM")]
     pub radius: Option<RadiusArg>,
 
+    /// Initial gather radius of volume visible points in participating media (world units)
+    /// [default: the scene's volumeradius, or four times the radius]
+    #[arg(long, value_name = "R", value_parser = positive_f32, help_heading = "SPPM")]
+    pub volume_radius: Option<f32>,
+
     /// Also write the image every N iterations [default: the scene's imagewritefrequency, or
     /// only at the end]
     #[arg(long, value_name = "N", value_parser = positive::<u32>, help_heading = "Output")]
@@ -393,6 +398,13 @@ fn unit_interval(s: &str) -> Result<f32, String> {
         Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
         Ok(_) => Err("values must lie in [0,1]".into()),
         Err(_) => Err("expected a number in [0,1]".into()),
+    }
+}
+
+fn positive_f32(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(r) if r > 0.0 && r.is_finite() => Ok(r),
+        _ => Err("expected a positive number".into()),
     }
 }
 

@@ -349,6 +349,9 @@ fn sppm_settings(scene: &Scene, args: &RenderArgs) -> crate::integrators::SppmSe
     if let Some(RadiusArg::World(r)) = args.radius {
         settings.radius = r;
     }
+    if let Some(r) = args.volume_radius {
+        settings.volume_radius = r;
+    }
     if let Some(n) = args.write_every {
         settings.write_frequency = n;
     }

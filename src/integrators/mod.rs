@@ -33,6 +33,26 @@ pub struct SppmSettings {
     pub seed: u64,
     /// `radiusschedule` (a Caustica extension): `perpixel` (SPPM's, the default) or `global`
     pub radius_schedule: RadiusSchedule,
+    /// `volumeradius` (a Caustica extension; 0, the default: [`VOLUME_RADIUS_FACTOR`] times
+    /// the surface radius): the initial radius of volume visible points in media
+    pub volume_radius: f32,
+}
+
+/// The default initial volume radius over the surface radius: a ball gathers photons from a
+/// volume, a disc from an area, and photon events in a medium are far sparser per unit
+/// volume than hits per unit area on the surfaces they light, so the ball starts larger (it
+/// shrinks by the same rule).
+pub const VOLUME_RADIUS_FACTOR: f32 = 4.0;
+
+impl SppmSettings {
+    /// The initial radius of volume visible points.
+    pub fn initial_volume_radius(&self) -> f32 {
+        if self.volume_radius > 0.0 {
+            self.volume_radius
+        } else {
+            VOLUME_RADIUS_FACTOR * self.radius
+        }
+    }
 }
 
 /// How the gather radius shrinks over iterations.
@@ -60,6 +80,7 @@ impl Default for SppmSettings {
             light_strategy: path::LightStrategy::Bvh,
             seed: 0,
             radius_schedule: RadiusSchedule::PerPixel,
+            volume_radius: 0.0,
         }
     }
 }

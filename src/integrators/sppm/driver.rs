@@ -134,7 +134,10 @@ impl<'a> Sppm<'a> {
         )
         .map_err(RenderError::Scene)?;
         let vol = if media {
-            Some(VolumeState::new(n, settings.radius).map_err(RenderError::Scene)?)
+            Some(
+                VolumeState::new(n, settings.initial_volume_radius())
+                    .map_err(RenderError::Scene)?,
+            )
         } else {
             None
         };
@@ -345,6 +348,12 @@ impl<'a> Sppm<'a> {
         let r0 = AUTO_RADIUS_PIXELS * *m;
         for p in self.pixels.iter_mut() {
             p.stats.radius = r0;
+        }
+        if let Some(vol) = self.vol.as_mut() {
+            if self.ctx.settings.volume_radius == 0.0 {
+                let rv = crate::integrators::VOLUME_RADIUS_FACTOR * r0;
+                vol.stats.iter_mut().for_each(|s| s.radius = rv);
+            }
         }
         self.report.initial_radius = r0;
     }

@@ -449,6 +449,13 @@ impl Builder {
                 "sppm: radius must be a positive number",
             ));
         }
+        s.volume_radius = ps.float_or("volumeradius", 0.0)?;
+        if !(s.volume_radius >= 0.0) || !s.volume_radius.is_finite() {
+            return Err(err(
+                ps.loc_of("volumeradius").unwrap_or(&i.loc),
+                "sppm: volumeradius must be a positive number (or 0: four times radius)",
+            ));
+        }
         self.check_unused(&i.params, "integrator \"sppm\"");
         Ok(IntegratorSettings::Sppm(s))
     }
