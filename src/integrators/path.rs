@@ -78,7 +78,7 @@ impl Default for PathSettings {
 /// Emission found by the path at `hit` (or, escaping, from the environment), weighted
 /// against light sampling at the previous vertex (`prev`: None after the camera or a
 /// specular bounce, where light sampling could not have found it).
-fn found_emission(
+pub(super) fn found_emission(
     scene: &Scene,
     lights: &LightSampler,
     strategy: DirectStrategy,

@@ -15,8 +15,8 @@
 //! per-sample stream seeded by one sampler dimension, since their count is unbounded.
 //! Subsurface materials are rendered by their boundary only (as by SPPM).
 
-use super::direct::{bsdf_at, emission_weight, escaped_le, surface_le, DirectStrategy, PrevVertex};
-use super::path::PathSettings;
+use super::direct::{bsdf_at, DirectStrategy, PrevVertex};
+use super::path::{found_emission, PathSettings};
 use crate::bsdf::{BsdfRef, TransportMode, ALL, SPECULAR, TRANSMISSION};
 use crate::geometry::{Ray, Vec3};
 use crate::lights::sampler::LightSampler;
@@ -141,45 +141,6 @@ pub fn light_sample_media(
     f * ls.li * tr * (w / light_pdf)
 }
 
-/// Emission the path finds at `hit` (or from the environment), weighted against light
-/// sampling at `prev` (None: after the camera or a specular bounce).
-fn found_emission(
-    scene: &Scene,
-    lights: &LightSampler,
-    ray: &Ray,
-    hit: Option<&SurfaceInteraction>,
-    prev: Option<&PrevVertex>,
-    strategy: DirectStrategy,
-) -> Rgb {
-    match hit {
-        Some(si) if si.area_light != NONE => {
-            let le = surface_le(scene, si, si.wo);
-            match prev {
-                None => le,
-                Some(pv) if !le.is_black() => {
-                    let idx = si.area_light as usize;
-                    let pdf = scene.lights[idx].pdf_li_area(&scene.geometry, pv.p, si);
-                    le * emission_weight(lights, pv, idx, pdf, strategy)
-                }
-                Some(_) => Rgb::BLACK,
-            }
-        }
-        Some(_) => Rgb::BLACK,
-        None => match prev {
-            None => escaped_le(scene, ray),
-            Some(pv) => {
-                let mut l = Rgb::BLACK;
-                for &i in &scene.infinite_lights {
-                    let light = &scene.lights[i as usize];
-                    let pdf = light.pdf_li_dir(ray.d.normalize());
-                    l += light.le(ray) * emission_weight(lights, pv, i as usize, pdf, strategy);
-                }
-                l
-            }
-        },
-    }
-}
-
 /// The state of one camera path.
 struct PathState {
     l: Rgb,
@@ -234,10 +195,10 @@ pub fn li(
             * found_emission(
                 scene,
                 lights,
+                settings.direct,
                 &ray,
                 hit.as_ref(),
                 st.prev.as_ref(),
-                settings.direct,
             );
         let Some(si) = hit else { break };
         if st.bounces >= settings.max_depth {
