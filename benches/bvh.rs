@@ -3,7 +3,8 @@
 //! `../shared/corpus` is present) and on a bumpy sphere of one million triangles; before them,
 //! the coherent camera and shadow rays of the killeroo scene.
 //!
-//! `cargo bench --bench bvh` (set CAUSTICA_BENCH_RAYS to change the ray count); with
+//! `cargo bench --bench bvh` (set CAUSTICA_BENCH_RAYS to change the ray count and
+//! CAUSTICA_BENCH_ONLY to a part of a case's name to run only that case); with
 //! `--features embree` (needs Debian's `libembree-dev`) the same rays also go through Embree 3,
 //! one ray at a time on one thread, and the ratios of the rates are printed.
 
@@ -213,7 +214,12 @@ fn bench_mesh(name: &str, mesh: TriangleMesh, n_rays: usize) {
 }
 
 fn main() {
-    scene_rays();
+    // CAUSTICA_BENCH_ONLY=coffee (a substring of the case names) runs only matching cases.
+    let only = std::env::var("CAUSTICA_BENCH_ONLY").unwrap_or_default();
+    let wanted = |name: &str| name.contains(only.as_str());
+    if wanted("killeroo-simple scene") {
+        scene_rays();
+    }
     let n_rays: usize = std::env::var("CAUSTICA_BENCH_RAYS")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -230,11 +236,16 @@ fn main() {
             "../shared/corpus/coffee/scene.pbrt",
         ),
     ] {
+        if !wanted(name) {
+            continue;
+        }
         match scene_mesh(rel) {
             Some(m) => bench_mesh(name, m, n_rays),
             None => println!("({rel} not found: {name} skipped)"),
         }
     }
     // 2 * 708 * 708 = 1,002,528 triangles.
-    bench_mesh("bumpy sphere", bumpy_sphere(708, 708), n_rays);
+    if wanted("bumpy sphere") {
+        bench_mesh("bumpy sphere", bumpy_sphere(708, 708), n_rays);
+    }
 }

@@ -7,6 +7,7 @@
 //! [`Bvh::build`] returns and supplies the primitive test as a closure, which is
 //! monomorphised into the traversal loop (no dynamic dispatch).
 
+use super::stack::Stack;
 use crate::geometry::simd::F4;
 use crate::geometry::{gamma, Bounds3, Vec3};
 
@@ -40,8 +41,8 @@ impl Node {
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node4 {
-    lo: [[f32; 4]; 3],
-    hi: [[f32; 4]; 3],
+    /// rows 0–2: the children's lower x, y, z; rows 3–5: their upper x, y, z
+    b: [[f32; 4]; 6],
     /// leaf child: first primitive; interior child: node index
     child: [u32; 4],
     /// leaf child: primitive count (> 0); interior child: 0; empty slot: 0 with an empty box
@@ -49,8 +50,14 @@ struct Node4 {
 }
 
 const EMPTY_NODE4: Node4 = Node4 {
-    lo: [[f32::INFINITY; 4]; 3],
-    hi: [[f32::NEG_INFINITY; 4]; 3],
+    b: [
+        [f32::INFINITY; 4],
+        [f32::INFINITY; 4],
+        [f32::INFINITY; 4],
+        [f32::NEG_INFINITY; 4],
+        [f32::NEG_INFINITY; 4],
+        [f32::NEG_INFINITY; 4],
+    ],
     child: [0; 4],
     count: [0; 4],
 };
@@ -106,8 +113,8 @@ fn widen(nodes: &[Node]) -> Vec<Node4> {
         for (j, &k) in kids.iter().enumerate() {
             let c = &nodes[k];
             for a in 0..3 {
-                n.lo[a][j] = c.min[a];
-                n.hi[a][j] = c.max[a];
+                n.b[a][j] = c.min[a];
+                n.b[3 + a][j] = c.max[a];
             }
             if c.count() > 0 {
                 n.child[j] = c.offset;
@@ -140,7 +147,9 @@ struct PrimRef {
 pub struct RayBoxes {
     o: Vec3,
     inv_d: Vec3,
-    neg: [bool; 3],
+    /// rows of [`Node4::b`] holding the near and far planes on each axis
+    near: [usize; 3],
+    far: [usize; 3],
 }
 
 impl RayBoxes {
@@ -148,10 +157,13 @@ impl RayBoxes {
     #[inline(always)]
     pub fn new(o: Vec3, d: Vec3) -> RayBoxes {
         let inv_d = Vec3::new(1.0 / d.x, 1.0 / d.y, 1.0 / d.z);
+        let neg = [inv_d.x < 0.0, inv_d.y < 0.0, inv_d.z < 0.0];
+        let row = |a: usize, upper: bool| a + 3 * usize::from(upper);
         RayBoxes {
             o,
             inv_d,
-            neg: [inv_d.x < 0.0, inv_d.y < 0.0, inv_d.z < 0.0],
+            near: [row(0, neg[0]), row(1, neg[1]), row(2, neg[2])],
+            far: [row(0, !neg[0]), row(1, !neg[1]), row(2, !neg[2])],
         }
     }
 
@@ -159,9 +171,10 @@ impl RayBoxes {
     #[cfg(test)]
     fn hit(&self, n: &Node, t_max: f32) -> bool {
         let sel = |neg: bool, lo: f32, hi: f32| if neg { (hi, lo) } else { (lo, hi) };
-        let (x0, x1) = sel(self.neg[0], n.min[0], n.max[0]);
-        let (y0, y1) = sel(self.neg[1], n.min[1], n.max[1]);
-        let (z0, z1) = sel(self.neg[2], n.min[2], n.max[2]);
+        let neg = |a: usize| self.near[a] >= 3;
+        let (x0, x1) = sel(neg(0), n.min[0], n.max[0]);
+        let (y0, y1) = sel(neg(1), n.min[1], n.max[1]);
+        let (z0, z1) = sel(neg(2), n.min[2], n.max[2]);
         let scale = 1.0 + 2.0 * gamma(3);
         let tx0 = (x0 - self.o.x) * self.inv_d.x;
         let tx1 = (x1 - self.o.x) * self.inv_d.x * scale;
@@ -186,14 +199,9 @@ impl RayBoxes {
         let mut t0 = F4::splat(0.0);
         let mut t1 = F4::splat(t_max);
         for a in 0..3 {
-            let (near, far) = if self.neg[a] {
-                (&n.hi[a], &n.lo[a])
-            } else {
-                (&n.lo[a], &n.hi[a])
-            };
             let (oa, ia) = (F4::splat(o[a]), F4::splat(inv[a]));
-            let tn = (F4::load(near) - oa) * ia;
-            let tf = (F4::load(far) - oa) * ia * scale;
+            let tn = (F4::load(&n.b[self.near[a]]) - oa) * ia;
+            let tf = (F4::load(&n.b[self.far[a]]) - oa) * ia * scale;
             t0 = t0.max(tn);
             t1 = t1.min(tf);
         }
@@ -281,8 +289,7 @@ impl Bvh {
         }
         let mut hit = false;
         // (node, entry distance): popped nodes beyond the current closest hit are skipped.
-        let mut stack = [(0u32, 0.0f32); 96];
-        let mut sp = 0usize;
+        let mut stack: Stack<(u32, f32), 96> = Stack::new();
         let mut cur = 0usize;
         loop {
             let node = &self.wide[cur];
@@ -290,16 +297,17 @@ impl Bvh {
             // Hit children in ascending entry distance.
             let mut ord = [0usize; 4];
             let mut n = 0;
-            for j in 0..4 {
-                if mask & (1 << j) != 0 {
-                    let mut k = n;
-                    while k > 0 && t[ord[k - 1]] > t[j] {
-                        ord[k] = ord[k - 1];
-                        k -= 1;
-                    }
-                    ord[k] = j;
-                    n += 1;
+            let mut m = mask;
+            while m != 0 {
+                let j = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let mut k = n;
+                while k > 0 && t[ord[k - 1]] > t[j] {
+                    ord[k] = ord[k - 1];
+                    k -= 1;
                 }
+                ord[k] = j;
+                n += 1;
             }
             let mut inner = [0usize; 4];
             let mut ni = 0;
@@ -318,11 +326,9 @@ impl Bvh {
             }
             if ni == 0 {
                 loop {
-                    if sp == 0 {
+                    let Some((c, tc)) = stack.pop() else {
                         return hit;
-                    }
-                    sp -= 1;
-                    let (c, tc) = stack[sp];
+                    };
                     if tc <= *t_max {
                         cur = c as usize;
                         break;
@@ -331,8 +337,7 @@ impl Bvh {
             } else {
                 // Push the farther ones (farthest first), descend into the nearest.
                 for &j in inner[1..ni].iter().rev() {
-                    stack[sp] = (node.child[j], t[j]);
-                    sp += 1;
+                    stack.push((node.child[j], t[j]));
                 }
                 cur = node.child[inner[0]] as usize;
             }
@@ -364,17 +369,15 @@ impl Bvh {
         if self.wide.is_empty() {
             return false;
         }
-        let mut stack = [0u32; 96];
-        let mut sp = 0usize;
+        let mut stack: Stack<u32, 96> = Stack::new();
         let mut cur = 0usize;
         loop {
             let node = &self.wide[cur];
-            let (_, mask) = rb.hit4(node, t_max);
+            let (_, mut mask) = rb.hit4(node, t_max);
             let mut next = None;
-            for j in 0..4 {
-                if mask & (1 << j) == 0 {
-                    continue;
-                }
+            while mask != 0 {
+                let j = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
                 if node.count[j] > 0 {
                     if test(node.child[j], node.count[j], t_max) {
                         return true;
@@ -382,19 +385,12 @@ impl Bvh {
                 } else if next.is_none() {
                     next = Some(node.child[j]);
                 } else {
-                    stack[sp] = node.child[j];
-                    sp += 1;
+                    stack.push(node.child[j]);
                 }
             }
-            match next {
+            match next.or_else(|| stack.pop()) {
                 Some(c) => cur = c as usize,
-                None => {
-                    if sp == 0 {
-                        return false;
-                    }
-                    sp -= 1;
-                    cur = stack[sp] as usize;
-                }
+                None => return false,
             }
         }
     }

@@ -6,6 +6,7 @@
 //! BVH) would replace this module behind the same three calls.
 
 mod bvh;
+mod stack;
 
 pub use bvh::{Bvh, RayBoxes};
 
