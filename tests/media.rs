@@ -21,17 +21,12 @@ fn error_of(text: &str) -> String {
     }
 }
 
-fn volpath(s: &Scene, spp: u32, max_depth: u32) -> Vec<Rgb> {
-    let settings = PathSettings {
-        max_depth,
-        volumetric: true,
-        ..Default::default()
-    };
+fn path_image(s: &Scene, spp: u32, settings: &PathSettings) -> Vec<Rgb> {
     let sampler = make_sampler(s, spp, 0);
     let filter = FilterSampler::new(s.filter.clone());
     path::render(
         s,
-        &settings,
+        settings,
         &sampler,
         &filter,
         &RenderOptions::default(),
@@ -41,9 +36,16 @@ fn volpath(s: &Scene, spp: u32, max_depth: u32) -> Vec<Rgb> {
     .image
 }
 
+fn volpath(s: &Scene, spp: u32, max_depth: u32) -> Vec<Rgb> {
+    let settings = PathSettings {
+        max_depth,
+        volumetric: true,
+        ..Default::default()
+    };
+    path_image(s, spp, &settings)
+}
+
 fn plain_path(s: &Scene, spp: u32) -> Vec<Rgb> {
-    let sampler = make_sampler(s, spp, 0);
-    let filter = FilterSampler::new(s.filter.clone());
     let settings = match &s.integrator {
         IntegratorSettings::Path(p) => PathSettings {
             volumetric: false,
@@ -51,16 +53,7 @@ fn plain_path(s: &Scene, spp: u32) -> Vec<Rgb> {
         },
         _ => PathSettings::default(),
     };
-    path::render(
-        s,
-        &settings,
-        &sampler,
-        &filter,
-        &RenderOptions::default(),
-        None,
-    )
-    .unwrap()
-    .image
+    path_image(s, spp, &settings)
 }
 
 fn sppm_image(s: &Scene, iterations: u32, photons: i64, radius: f32, max_depth: u32) -> Vec<Rgb> {

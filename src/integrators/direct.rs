@@ -97,16 +97,11 @@ pub fn light_sample_mis(
     u_light: [f32; 2],
     strategy: DirectStrategy,
 ) -> Rgb {
-    let Some((idx, pmf)) = lights.sample(si.p, bsdf.geo.frame.z, u_choice) else {
+    let Some((light, ls, pmf)) =
+        sample_light(scene, lights, si.p, bsdf.geo.frame.z, u_choice, u_light)
+    else {
         return Rgb::BLACK;
     };
-    let light = &scene.lights[idx];
-    let Some(ls) = light.sample_li(&scene.geometry, si.p, u_light) else {
-        return Rgb::BLACK;
-    };
-    if !(ls.pdf > 0.0) || ls.li.is_black() {
-        return Rgb::BLACK;
-    }
     // The continuation samples among all lobes (a specular one has density 0 here).
     let (f, scatter_pdf) = bsdf.f_pdf(si.wo, ls.wi, ALL);
     let f = f * ls.wi.abs_dot(bsdf.geo.frame.z);
@@ -114,12 +109,40 @@ pub fn light_sample_mis(
         return Rgb::BLACK;
     }
     let light_pdf = pmf * ls.pdf;
-    let w = if light.is_delta() || strategy != DirectStrategy::Mis {
+    f * ls.li * (light_sample_weight(light, strategy, light_pdf, scatter_pdf) / light_pdf)
+}
+
+/// One light chosen by `lights` for a point `p` with normal `n` and one sample of it: the
+/// light, the sample (with a positive density and non-black radiance) and the light's pmf.
+pub fn sample_light<'s>(
+    scene: &'s Scene,
+    lights: &LightSampler,
+    p: Vec3,
+    n: Vec3,
+    u_choice: f32,
+    u_light: [f32; 2],
+) -> Option<(&'s Light, LiSample, f32)> {
+    let (idx, pmf) = lights.sample(p, n, u_choice)?;
+    let light = &scene.lights[idx];
+    let ls = light.sample_li(&scene.geometry, p, u_light)?;
+    (ls.pdf > 0.0 && !ls.li.is_black()).then_some((light, ls, pmf))
+}
+
+/// The MIS weight of a light sample of density `light_pdf` (light choice included) against
+/// the scattering continuation's density `scatter_pdf` (1 for delta lights and when only
+/// one strategy is used).
+#[inline]
+pub fn light_sample_weight(
+    light: &Light,
+    strategy: DirectStrategy,
+    light_pdf: f32,
+    scatter_pdf: f32,
+) -> f32 {
+    if light.is_delta() || strategy != DirectStrategy::Mis {
         1.0
     } else {
         power_heuristic(light_pdf, scatter_pdf)
-    };
-    f * ls.li * (w / light_pdf)
+    }
 }
 
 /// Where the path tracer's last scattering happened, for weighting emission it finds.

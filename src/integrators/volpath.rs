@@ -15,7 +15,7 @@
 //! per-sample stream seeded by one sampler dimension, since their count is unbounded.
 //! Subsurface materials are rendered by their boundary only (as by SPPM).
 
-use super::direct::{bsdf_at, DirectStrategy, PrevVertex};
+use super::direct::{bsdf_at, light_sample_weight, sample_light, DirectStrategy, PrevVertex};
 use super::path::{found_emission, PathSettings};
 use crate::bsdf::{BsdfRef, TransportMode, ALL, SPECULAR, TRANSMISSION};
 use crate::geometry::{Ray, Vec3};
@@ -23,7 +23,7 @@ use crate::lights::sampler::LightSampler;
 use crate::lights::Light;
 use crate::media::{HenyeyGreenstein, MediumSample};
 use crate::sampling::samplers::Sampler;
-use crate::sampling::{power_heuristic, Rng};
+use crate::sampling::Rng;
 use crate::scene::Scene;
 use crate::shapes::{SurfaceInteraction, NONE};
 use crate::spectrum::Rgb;
@@ -113,16 +113,10 @@ pub fn light_sample_media(
     strategy: DirectStrategy,
     rng: &mut Rng,
 ) -> Rgb {
-    let Some((idx, pmf)) = lights.sample(at.p(), at.n(), u_choice) else {
+    let Some((light, ls, pmf)) = sample_light(scene, lights, at.p(), at.n(), u_choice, u_light)
+    else {
         return Rgb::BLACK;
     };
-    let light = &scene.lights[idx];
-    let Some(ls) = light.sample_li(&scene.geometry, at.p(), u_light) else {
-        return Rgb::BLACK;
-    };
-    if !(ls.pdf > 0.0) || ls.li.is_black() {
-        return Rgb::BLACK;
-    }
     let (f, scatter_pdf) = at.f_pdf(ls.wi);
     if f.is_black() {
         return Rgb::BLACK;
@@ -133,12 +127,7 @@ pub fn light_sample_media(
         return Rgb::BLACK;
     }
     let light_pdf = pmf * ls.pdf;
-    let w = if light.is_delta() || strategy != DirectStrategy::Mis {
-        1.0
-    } else {
-        power_heuristic(light_pdf, scatter_pdf)
-    };
-    f * ls.li * tr * (w / light_pdf)
+    f * ls.li * tr * (light_sample_weight(light, strategy, light_pdf, scatter_pdf) / light_pdf)
 }
 
 /// The state of one camera path.
