@@ -8,8 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-mod common;
-use common::child::{exe, TempDir};
+use crate::common::child::{exe, TempDir};
 
 /// A scene of `world` under a small camera, written to `dir`/scene.pbrt; its image goes to
 /// `dir`/out.pfm.

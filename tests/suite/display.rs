@@ -8,8 +8,7 @@ use std::process::Command;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-mod common;
-use common::child::{exe, TempDir};
+use crate::common::child::{exe, TempDir};
 
 fn write_scene(dir: &TempDir, res: u32) -> PathBuf {
     let text = format!(

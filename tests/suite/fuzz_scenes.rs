@@ -13,8 +13,7 @@ use std::time::{Duration, Instant};
 /// Cases per run (split over two workers).
 const CASES: usize = 480;
 
-mod common;
-use common::child::exe;
+use crate::common::child::exe;
 
 /// Scene files to mutate: (path, text).
 fn seeds() -> Vec<(PathBuf, String)> {

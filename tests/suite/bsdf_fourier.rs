@@ -3,10 +3,9 @@
 //! values, chi-square fit of sampling, sample/eval consistency, albedo,
 //! reciprocity, robustness.
 #![allow(clippy::needless_range_loop)] // RGB loops read better indexed
-mod common;
+use crate::common::*;
 use caustica::bsdf::ext::common::{TransportMode, GLOSSY, REFLECTION, TRANSMISSION};
 use caustica::bsdf::ext::fourier::{parse_bsdf, read_bsdf_file, FourierBsdf, FourierTable};
-use common::*;
 use std::f64::consts::PI;
 
 const N_CHI2: usize = 1_000_000;

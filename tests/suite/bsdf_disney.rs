@@ -1,10 +1,9 @@
 //! Tests of the Disney BSDF: chi-square fit of sampling, sample/eval
 //! consistency, albedo bounds, reciprocity, robustness, reference values.
 #![allow(clippy::needless_range_loop)] // RGB loops read better indexed
-mod common;
+use crate::common::*;
 use caustica::bsdf::ext::common::{DIFFUSE, GLOSSY, REFLECTION, TRANSMISSION};
 use caustica::bsdf::ext::disney::{DisneyBsdf, DisneyParams};
-use common::*;
 
 const N_CHI2: usize = 1_000_000;
 

@@ -2,10 +2,9 @@
 //! consistency, white furnace (energy conservation for σa = 0), albedo
 //! bound, absorption helpers, robustness.
 #![allow(clippy::needless_range_loop)] // RGB loops read better indexed
-mod common;
+use crate::common::*;
 use caustica::bsdf::ext::common::{GLOSSY, REFLECTION, TRANSMISSION};
 use caustica::bsdf::ext::hair::{sigma_a_from_concentration, sigma_a_from_reflectance, HairBsdf};
-use common::*;
 
 const N_CHI2: usize = 1_000_000;
 

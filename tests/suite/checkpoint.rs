@@ -7,8 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
-mod common;
-use common::child::{exe, TempDir};
+use crate::common::child::{exe, TempDir};
 
 /// A diffuse room with a glossy sphere and two lights (so the adaptive light choice has
 /// state to carry over).

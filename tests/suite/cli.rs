@@ -5,8 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-mod common;
-use common::child::{exe, TempDir};
+use crate::common::child::{exe, TempDir};
 
 /// A small scene: a diffuse floor and sphere under a point light.
 fn write_scene(dir: &TempDir, iterations: u32, res: u32) -> PathBuf {

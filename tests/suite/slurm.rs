@@ -8,8 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-mod common;
-use common::child::exe;
+use crate::common::child::exe;
 
 fn cluster_is_up() -> bool {
     Command::new("sinfo")
