@@ -5,7 +5,7 @@
 //! The output format follows the extension: `.exr` (32-bit float RGB), `.pfm`, `.png`
 //! (sRGB, clamped). Images are written to a temporary file and renamed into place.
 
-use crate::imageio::{write_image, ImageError, RgbImage};
+use crate::imageio::ImageError;
 use crate::spectrum::Rgb;
 use std::path::{Path, PathBuf};
 
@@ -105,12 +105,8 @@ pub fn write_pixels(
     pixels: &[Rgb],
     scale: f32,
 ) -> Result<(), ImageError> {
-    let img = RgbImage {
-        width: bounds.width(),
-        height: bounds.height(),
-        pixels: pixels.iter().map(|p| (*p * scale).to_array()).collect(),
-    };
-    write_image(path, &img)
+    let img = crate::imageio::ImageView::scaled(bounds.width(), bounds.height(), pixels, scale);
+    crate::imageio::write_view(path, img)
 }
 
 #[cfg(test)]

@@ -72,6 +72,72 @@ pub struct RgbImage {
     pub pixels: Vec<[f32; 3]>,
 }
 
+impl RgbImage {
+    /// The image as the encoders read it.
+    pub fn view(&self) -> ImageView<'_> {
+        ImageView {
+            width: self.width,
+            height: self.height,
+            pixels: ViewPixels::Arrays(&self.pixels),
+        }
+    }
+}
+
+/// Borrowed pixels for the encoders, row-major, top row first: an [`RgbImage`]'s, or a
+/// renderer's `Rgb` buffer with a scale, so that writing a render's image needs no copy of it.
+#[derive(Clone, Copy, Debug)]
+pub struct ImageView<'a> {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    pixels: ViewPixels<'a>,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum ViewPixels<'a> {
+    Arrays(&'a [[f32; 3]]),
+    Scaled(&'a [crate::spectrum::Rgb], f32),
+}
+
+impl<'a> ImageView<'a> {
+    /// `pixels` (`width * height` of them, row-major) each multiplied by `scale`.
+    pub fn scaled(
+        width: usize,
+        height: usize,
+        pixels: &'a [crate::spectrum::Rgb],
+        scale: f32,
+    ) -> Self {
+        ImageView {
+            width,
+            height,
+            pixels: ViewPixels::Scaled(pixels, scale),
+        }
+    }
+
+    /// The number of pixels held.
+    pub fn len(&self) -> usize {
+        match self.pixels {
+            ViewPixels::Arrays(p) => p.len(),
+            ViewPixels::Scaled(p, _) => p.len(),
+        }
+    }
+
+    /// True if no pixels are held.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Pixel `i` (row-major); black past the end.
+    #[inline]
+    pub fn get(&self, i: usize) -> [f32; 3] {
+        match self.pixels {
+            ViewPixels::Arrays(p) => p.get(i).copied().unwrap_or([0.0; 3]),
+            ViewPixels::Scaled(p, s) => p.get(i).map_or([0.0; 3], |c| (*c * s).to_array()),
+        }
+    }
+}
+
 /// An image I/O failure, with a message for people to read.
 #[derive(Debug)]
 pub struct ImageError {
@@ -163,8 +229,13 @@ static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 /// file is removed. A target that already exists is replaced, so its permissions and any
 /// hard links to it are not kept; a symbolic link at the target is itself replaced.
 pub fn write_image(path: &Path, img: &RgbImage) -> Result<(), ImageError> {
+    write_view(path, img.view())
+}
+
+/// [`write_image`] of borrowed pixels.
+pub fn write_view(path: &Path, img: ImageView<'_>) -> Result<(), ImageError> {
     let format = format_for_path(path)?;
-    let bytes = encode_image(format, img).map_err(|e| {
+    let bytes = encode_view(format, img).map_err(|e| {
         ImageError::new(format!(
             "cannot write image '{}': {}",
             path.display(),
@@ -235,6 +306,11 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
 ///
 /// Errors if `img` has zero width or height, or if `pixels.len() != width * height`.
 pub fn encode_image(format: ImageFormat, img: &RgbImage) -> Result<Vec<u8>, ImageError> {
+    encode_view(format, img.view())
+}
+
+/// [`encode_image`] of borrowed pixels.
+pub fn encode_view(format: ImageFormat, img: ImageView<'_>) -> Result<Vec<u8>, ImageError> {
     check_dimensions(img).map_err(ImageError::new)?;
     let result = match format {
         ImageFormat::Exr => encode_exr(img),
@@ -245,7 +321,7 @@ pub fn encode_image(format: ImageFormat, img: &RgbImage) -> Result<Vec<u8>, Imag
 }
 
 /// Checks that the image is non-empty and its pixel buffer matches its dimensions.
-fn check_dimensions(img: &RgbImage) -> Result<(), String> {
+fn check_dimensions(img: ImageView<'_>) -> Result<(), String> {
     if img.width == 0 || img.height == 0 {
         return Err(format!(
             "image has zero width or height ({}x{})",
@@ -253,12 +329,12 @@ fn check_dimensions(img: &RgbImage) -> Result<(), String> {
         ));
     }
     match img.width.checked_mul(img.height) {
-        Some(n) if n == img.pixels.len() => Ok(()),
+        Some(n) if n == img.len() => Ok(()),
         Some(n) => Err(format!(
             "image dimensions {}x{} need {n} pixels but the pixel buffer holds {}",
             img.width,
             img.height,
-            img.pixels.len()
+            img.len()
         )),
         None => Err(format!(
             "image dimensions {}x{} overflow the pixel count",
@@ -267,7 +343,7 @@ fn check_dimensions(img: &RgbImage) -> Result<(), String> {
     }
 }
 
-fn encode_exr(img: &RgbImage) -> Result<Vec<u8>, String> {
+fn encode_exr(img: ImageView<'_>) -> Result<Vec<u8>, String> {
     use exr::prelude::{
         Blocks, Encoding, Image, Layer, LayerAttributes, LineOrder, SpecificChannels, Vec2,
         WritableImage,
@@ -280,12 +356,8 @@ fn encode_exr(img: &RgbImage) -> Result<Vec<u8>, String> {
     };
     let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
         // The writer only asks for positions inside the layer, which `check_dimensions`
-        // has matched to the buffer; the fallback only keeps this panic-free regardless.
-        let p = img
-            .pixels
-            .get(pos.y() * width + pos.x())
-            .copied()
-            .unwrap_or([0.0; 3]);
+        // has matched to the buffer; `get` is panic-free regardless.
+        let p = img.get(pos.y() * width + pos.x());
         (p[0], p[1], p[2])
     });
     let layer = Layer::new(
@@ -303,13 +375,14 @@ fn encode_exr(img: &RgbImage) -> Result<Vec<u8>, String> {
     Ok(out.into_inner())
 }
 
-fn encode_pfm(img: &RgbImage) -> Vec<u8> {
+fn encode_pfm(img: ImageView<'_>) -> Vec<u8> {
     let header = format!("PF\n{} {}\n-1.0\n", img.width, img.height);
-    let mut out = Vec::with_capacity(header.len() + img.pixels.len() * 12);
+    let mut out = Vec::with_capacity(header.len() + img.len() * 12);
     out.extend_from_slice(header.as_bytes());
-    for row in img.pixels.chunks_exact(img.width).rev() {
-        for p in row {
-            for v in p {
+    // PFM stores the bottom row first.
+    for y in (0..img.height).rev() {
+        for x in 0..img.width {
+            for v in img.get(y * img.width + x) {
                 out.extend_from_slice(&v.to_le_bytes());
             }
         }
@@ -327,15 +400,13 @@ fn linear_to_srgb_byte(v: f32) -> u8 {
     (encoded * 255.0 + 0.5).floor() as u8
 }
 
-fn encode_png(img: &RgbImage) -> Result<Vec<u8>, String> {
+fn encode_png(img: ImageView<'_>) -> Result<Vec<u8>, String> {
     let width = u32::try_from(img.width)
         .map_err(|_| format!("image width {} is too large for PNG", img.width))?;
     let height = u32::try_from(img.height)
         .map_err(|_| format!("image height {} is too large for PNG", img.height))?;
-    let data: Vec<u8> = img
-        .pixels
-        .iter()
-        .flat_map(|p| p.map(linear_to_srgb_byte))
+    let data: Vec<u8> = (0..img.len())
+        .flat_map(|i| img.get(i).map(linear_to_srgb_byte))
         .collect();
     let mut out = Vec::new();
     let mut encoder = png::Encoder::new(&mut out, width, height);

@@ -62,11 +62,25 @@ const EMPTY_NODE4: Node4 = Node4 {
     count: [0; 4],
 };
 
-/// A built hierarchy.
-#[derive(Clone, Debug, Default)]
+/// A built hierarchy: the 4-wide nodes that traversal reads, and what statistics and tests
+/// want of the binary tree they were collapsed from (which is not kept).
+#[derive(Clone, Debug)]
 pub struct Bvh {
-    nodes: Vec<Node>,
     wide: Vec<Node4>,
+    bounds: Bounds3,
+    binary_nodes: usize,
+    depth: usize,
+}
+
+impl Default for Bvh {
+    fn default() -> Self {
+        Bvh {
+            wide: Vec::new(),
+            bounds: Bounds3::EMPTY,
+            binary_nodes: 0,
+            depth: 0,
+        }
+    }
 }
 
 fn node_area(n: &Node) -> f32 {
@@ -235,23 +249,27 @@ impl Bvh {
         let nodes = build_recursive(&mut refs, 0, 0);
         let order = refs.iter().map(|r| r.index).collect();
         let wide = widen(&nodes);
-        (Bvh { nodes, wide }, order)
+        let root = &nodes[0];
+        let bvh = Bvh {
+            wide,
+            bounds: Bounds3 {
+                min: Vec3::from_array(root.min),
+                max: Vec3::from_array(root.max),
+            },
+            binary_nodes: nodes.len(),
+            depth: binary_depth(&nodes, 0),
+        };
+        (bvh, order)
     }
 
     /// Bounds of everything.
     pub fn bounds(&self) -> Bounds3 {
-        match self.nodes.first() {
-            Some(n) => Bounds3 {
-                min: Vec3::from_array(n.min),
-                max: Vec3::from_array(n.max),
-            },
-            None => Bounds3::EMPTY,
-        }
+        self.bounds
     }
 
-    /// Number of nodes.
+    /// Number of nodes of the binary tree.
     pub fn node_count(&self) -> usize {
-        self.nodes.len()
+        self.binary_nodes
     }
 
     /// Closest-hit traversal. `test(prim, t_max)` tests primitive `prim` (an index into the
@@ -406,21 +424,19 @@ impl Bvh {
         })
     }
 
-    /// Maximum depth (for tests and statistics).
+    /// Maximum depth of the binary tree (for tests and statistics).
     pub fn depth(&self) -> usize {
-        fn d(nodes: &[Node], i: usize) -> usize {
-            let n = &nodes[i];
-            if n.count() > 0 {
-                1
-            } else {
-                1 + d(nodes, i + 1).max(d(nodes, i + n.offset as usize))
-            }
-        }
-        if self.nodes.is_empty() {
-            0
-        } else {
-            d(&self.nodes, 0)
-        }
+        self.depth
+    }
+}
+
+/// Depth of the binary subtree at `i`.
+fn binary_depth(nodes: &[Node], i: usize) -> usize {
+    let n = &nodes[i];
+    if n.count() > 0 {
+        1
+    } else {
+        1 + binary_depth(nodes, i + 1).max(binary_depth(nodes, i + n.offset as usize))
     }
 }
 

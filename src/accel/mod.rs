@@ -20,21 +20,6 @@ use crate::shapes::{
 /// [`PrimSet::tri4`] and the low bits count packets).
 const PACKET_LEAF: u32 = 1 << 31;
 
-/// Geometry of one primitive, stored in leaf order for the intersection loop.
-#[derive(Clone, Copy, Debug)]
-pub enum PrimGeom {
-    /// a triangle's world-space vertices
-    Triangle([Vec3; 3]),
-    /// a triangle of a mesh with an alpha mask (tested against the mask after a hit)
-    AlphaTriangle([Vec3; 3]),
-    /// index into [`Geometry::quadrics`]
-    Quadric(u32),
-    /// index into [`Geometry::curves`]
-    Curve(u32),
-    /// index into [`Geometry::instances`]
-    Instance(u32),
-}
-
 /// Which shape a primitive is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ShapeRef {
@@ -73,7 +58,8 @@ pub struct PrimInfo {
 #[derive(Clone, Debug, Default)]
 pub struct PrimSet {
     bvh: Bvh,
-    geom: Vec<PrimGeom>,
+    /// the primitives in leaf order (traversal reads triangles of packet leaves from `tri4`,
+    /// the few others from their meshes)
     info: Vec<PrimInfo>,
     /// leaves of two or more plain triangles, four to a packet
     tri4: Vec<Tri4>,
@@ -219,58 +205,37 @@ impl PrimSet {
         let packable: Vec<bool> = prims
             .iter()
             .map(|(pi, _)| match pi.shape {
-                ShapeRef::Triangle { mesh, .. } => {
-                    let m = &geometry.meshes[mesh as usize];
-                    m.alpha == NONE && m.shadow_alpha == NONE
-                }
+                ShapeRef::Triangle { mesh, .. } => packable_mesh(geometry, mesh),
                 _ => false,
             })
             .collect();
         let (bvh, order) = Bvh::build_with(&bounds, &packable);
-        let mut geom = Vec::with_capacity(order.len());
-        let mut info = Vec::with_capacity(order.len());
-        for &i in &order {
-            let (pi, _) = prims[i as usize];
-            geom.push(match pi.shape {
-                ShapeRef::Triangle { mesh, tri } => {
-                    let m = &geometry.meshes[mesh as usize];
-                    let p = m.positions(tri as usize);
-                    if m.alpha != NONE || m.shadow_alpha != NONE {
-                        PrimGeom::AlphaTriangle(p)
-                    } else {
-                        PrimGeom::Triangle(p)
-                    }
-                }
-                ShapeRef::Quadric(q) => PrimGeom::Quadric(q),
-                ShapeRef::Curve(c) => PrimGeom::Curve(c),
-                ShapeRef::Instance(k) => PrimGeom::Instance(k),
-            });
-            info.push(pi);
-        }
+        let info: Vec<PrimInfo> = order.iter().map(|&i| prims[i as usize].0).collect();
+        drop(prims);
         let mut bvh = bvh;
         let mut tri4 = Vec::new();
+        let mut tris: Vec<([Vec3; 3], u32)> = Vec::with_capacity(8);
         for (child, count) in bvh.leaves_mut() {
-            let prims = *child..*child + *count;
-            let tris: Vec<([Vec3; 3], u32)> = prims
-                .clone()
-                .filter_map(|i| match geom[i as usize] {
-                    PrimGeom::Triangle(p) => Some((p, i)),
-                    _ => None,
-                })
-                .collect();
-            if tris.len() < 2 || tris.len() != prims.len() {
+            tris.clear();
+            for i in *child..*child + *count {
+                match info[i as usize].shape {
+                    ShapeRef::Triangle { mesh, tri } if packable_mesh(geometry, mesh) => {
+                        let m = &geometry.meshes[mesh as usize];
+                        tris.push((m.positions(tri as usize), i));
+                    }
+                    _ => break,
+                }
+            }
+            if tris.len() < 2 || tris.len() != *count as usize {
                 continue;
             }
             *child = tri4.len() as u32;
             *count = PACKET_LEAF | tris.len().div_ceil(4) as u32;
             tri4.extend(tris.chunks(4).map(Tri4::pack));
         }
-        PrimSet {
-            bvh,
-            geom,
-            info,
-            tri4,
-        }
+        // Grown by doubling: up to half of it would be unused for the whole render.
+        tri4.shrink_to_fit();
+        PrimSet { bvh, info, tri4 }
     }
 
     /// Bounds.
@@ -292,6 +257,13 @@ impl PrimSet {
     pub fn is_empty(&self) -> bool {
         self.info.is_empty()
     }
+}
+
+/// Whether the triangles of mesh `mesh` may go into four-wide packets (no alpha mask, which
+/// the packet test cannot apply).
+fn packable_mesh(g: &Geometry, mesh: u32) -> bool {
+    let m = &g.meshes[mesh as usize];
+    m.alpha == NONE && m.shadow_alpha == NONE
 }
 
 /// Bounds of a primitive.
@@ -427,39 +399,27 @@ impl Geometry {
         hit: &mut Hit,
         instance: u32,
     ) -> bool {
-        match set.geom[i as usize] {
-            PrimGeom::Triangle([p0, p1, p2]) => {
-                if let Some((t, b0, b1, b2)) = intersect_triangle(ray.o, sh, *t_max, p0, p1, p2) {
-                    *t_max = t;
-                    *hit = Hit {
-                        t,
-                        b: [b0, b1, b2],
-                        prim: i,
-                        instance,
-                    };
-                    true
-                } else {
-                    false
+        match set.info[i as usize].shape {
+            ShapeRef::Triangle { mesh, tri } => {
+                let m = &self.meshes[mesh as usize];
+                let [p0, p1, p2] = m.positions(tri as usize);
+                let Some((t, b0, b1, b2)) = intersect_triangle(ray.o, sh, *t_max, p0, p1, p2)
+                else {
+                    return false;
+                };
+                if m.alpha != NONE && self.alpha_cut(set.info(i), ray, t, [b0, b1, b2], false) {
+                    return false;
                 }
+                *t_max = t;
+                *hit = Hit {
+                    t,
+                    b: [b0, b1, b2],
+                    prim: i,
+                    instance,
+                };
+                true
             }
-            PrimGeom::AlphaTriangle([p0, p1, p2]) => {
-                if let Some((t, b0, b1, b2)) = intersect_triangle(ray.o, sh, *t_max, p0, p1, p2) {
-                    if self.alpha_cut(set.info(i), ray, t, [b0, b1, b2], false) {
-                        return false;
-                    }
-                    *t_max = t;
-                    *hit = Hit {
-                        t,
-                        b: [b0, b1, b2],
-                        prim: i,
-                        instance,
-                    };
-                    true
-                } else {
-                    false
-                }
-            }
-            PrimGeom::Quadric(q) => {
+            ShapeRef::Quadric(q) => {
                 let r = Ray::new(ray.o, ray.d, *t_max);
                 if let Some(t) = self.quadrics[q as usize].intersect_t(&r) {
                     *t_max = t;
@@ -474,7 +434,7 @@ impl Geometry {
                     false
                 }
             }
-            PrimGeom::Curve(c) => {
+            ShapeRef::Curve(c) => {
                 let r = Ray::new(ray.o, ray.d, *t_max);
                 if let Some(h) = self.curves[c as usize].intersect(&r) {
                     *t_max = h.t;
@@ -489,7 +449,7 @@ impl Geometry {
                     false
                 }
             }
-            PrimGeom::Instance(k) => {
+            ShapeRef::Instance(k) => {
                 let inst = &self.instances[k as usize];
                 let r = inst.to_instance(ray);
                 let set = &self.object_sets[inst.set as usize];
@@ -565,21 +525,21 @@ impl Geometry {
     /// Any-hit test of primitive `i` of `set` within (0, t_max).
     #[inline(always)]
     fn occludes_prim(&self, set: &PrimSet, i: u32, ray: &Ray, sh: &RayShear, t_max: f32) -> bool {
-        match set.geom[i as usize] {
-            PrimGeom::Triangle([p0, p1, p2]) => {
-                intersect_triangle(ray.o, sh, t_max, p0, p1, p2).is_some()
-            }
-            PrimGeom::AlphaTriangle([p0, p1, p2]) => {
+        match set.info[i as usize].shape {
+            ShapeRef::Triangle { mesh, tri } => {
+                let m = &self.meshes[mesh as usize];
+                let [p0, p1, p2] = m.positions(tri as usize);
                 match intersect_triangle(ray.o, sh, t_max, p0, p1, p2) {
                     Some((t, b0, b1, b2)) => {
-                        !self.alpha_cut(set.info(i), ray, t, [b0, b1, b2], true)
+                        m.shadow_alpha == NONE
+                            || !self.alpha_cut(set.info(i), ray, t, [b0, b1, b2], true)
                     }
                     None => false,
                 }
             }
-            PrimGeom::Quadric(q) => self.quadrics[q as usize].intersect_t(ray).is_some(),
-            PrimGeom::Curve(c) => self.curves[c as usize].intersect(ray).is_some(),
-            PrimGeom::Instance(k) => {
+            ShapeRef::Quadric(q) => self.quadrics[q as usize].intersect_t(ray).is_some(),
+            ShapeRef::Curve(c) => self.curves[c as usize].intersect(ray).is_some(),
+            ShapeRef::Instance(k) => {
                 let inst = &self.instances[k as usize];
                 let r = inst.to_instance(ray);
                 self.occluded_set(&self.object_sets[inst.set as usize], &r)

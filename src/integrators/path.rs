@@ -308,14 +308,15 @@ fn leave_object(
 struct PixelSum {
     /// Σ w L
     sum: Rgb,
-    /// Σ w
-    w: f64,
+    /// Σ w (in `f32`, as pbrt-v3's film keeps it: 16 bytes a pixel, and the sum of `f32`
+    /// values `sum` holds has no more precision than this)
+    w: f32,
 }
 
 impl PixelSum {
     fn value(&self) -> Rgb {
         if self.w != 0.0 {
-            self.sum / self.w as f32
+            self.sum / self.w
         } else {
             Rgb::BLACK
         }
@@ -388,7 +389,7 @@ impl TileTracer<'_> {
                 l *= self.max_lum / y;
             }
             acc.sum += l * w;
-            acc.w += w as f64;
+            acc.w += w;
         }
     }
 }
@@ -431,12 +432,7 @@ fn render_pass(
 
 /// The image of `sums`, row-major, film scale applied.
 fn pass_image(layout: &TiledPixels, sums: &[PixelSum], scale: f32) -> Vec<Rgb> {
-    let values: Vec<Rgb> = sums.iter().map(|p| p.value()).collect();
-    layout
-        .to_row_major(&values)
-        .into_iter()
-        .map(|c| c * scale)
-        .collect()
+    layout.map_to_row_major(sums, |p| p.value() * scale)
 }
 
 /// Render with the path tracer: `spp` samples per pixel with `sampler` (cloned per tile),
@@ -521,7 +517,10 @@ pub fn render(
         report.non_finite_samples = non_finite.load(Ordering::Relaxed);
         return Ok(report);
     }
+    // The image replaces the sums before it is encoded: peak memory is the render's.
+    drop(next);
     let img = pass_image(&layout, &sums, scene.film.scale);
+    drop(sums);
     for path in &opts.outputs {
         crate::film::write_pixels(path, bounds, &img, 1.0)
             .map_err(|e| RenderError::Output(e.message))?;

@@ -413,6 +413,9 @@ pub fn scrambled_radical_inverse(dim: usize, perm: &[u16], a: u64) -> f32 {
     ))
 }
 
+/// SplitMix64's increment of its state per output (2^64 / φ, odd).
+const SPLITMIX_GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
+
 /// Small deterministic generator (SplitMix64, Steele, Lea and Flood, "Fast splittable
 /// pseudorandom number generators", OOPSLA 2014) used to shuffle digit permutations.
 #[derive(Clone, Debug)]
@@ -426,7 +429,7 @@ impl SplitMix64 {
     }
 
     fn next_u64(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        self.state = self.state.wrapping_add(SPLITMIX_GAMMA);
         let mut z = self.state;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
@@ -447,48 +450,58 @@ impl SplitMix64 {
 }
 
 /// Random digit permutations for every prime base of the table: permutation `dim` is a uniformly
-/// shuffled `0..PRIMES[dim]`, deterministic in the seed. About 3.7 million `u16` entries (7.3 MB).
-#[derive(Clone)]
+/// shuffled `0..PRIMES[dim]`, deterministic in the seed. All of them would be about 3.7 million
+/// `u16` entries (7.3 MB), but a render reads only the few dozen dimensions its paths use: each
+/// permutation is built the first time it is asked for (its shuffle has its own seed, so the
+/// order of first use does not matter), the first [`TABLE_DIMS`] at once for their digit tables.
 pub struct DigitPermutations {
-    /// All permutations concatenated, dimension 0 first.
-    data: Vec<u16>,
-    /// `offsets[d]..offsets[d + 1]` is the range of permutation `d` in `data`.
-    offsets: Vec<usize>,
+    seed: u64,
+    /// permutation `d`, once built
+    perms: Vec<std::sync::OnceLock<Box<[u16]>>>,
     /// digit tables of the first [`TABLE_DIMS`] permutations
     tables: Vec<DigitTable>,
 }
 
+impl Clone for DigitPermutations {
+    /// A new set with the same seed (the same permutations, built again as they are used).
+    fn clone(&self) -> Self {
+        Self::new(self.seed)
+    }
+}
+
 impl DigitPermutations {
-    /// Builds the permutations for all [`PRIME_TABLE_SIZE`] bases with Fisher-Yates shuffles driven
-    /// by a SplitMix64 stream seeded from `seed` and the dimension.
+    /// The permutations for all [`PRIME_TABLE_SIZE`] bases, each a Fisher-Yates shuffle driven by
+    /// a SplitMix64 stream whose seed is output `dim` of a SplitMix64 stream seeded with `seed`.
     pub fn new(seed: u64) -> Self {
-        let total: usize = PRIMES.iter().map(|&p| p as usize).sum();
-        let mut data = Vec::with_capacity(total);
-        let mut offsets = Vec::with_capacity(PRIME_TABLE_SIZE + 1);
-        let mut seeder = SplitMix64::new(seed);
-        for &base in PRIMES.iter() {
-            let start = data.len();
-            offsets.push(start);
-            data.extend(0..base as u16);
-            let mut rng = SplitMix64::new(seeder.next_u64());
-            let perm = &mut data[start..];
-            for i in (1..perm.len()).rev() {
-                let j = rng.below(i as u64 + 1) as usize;
-                perm.swap(i, j);
-            }
-        }
-        offsets.push(data.len());
-        let tables = (0..TABLE_DIMS)
+        let perms = (0..PRIME_TABLE_SIZE)
+            .map(|_| std::sync::OnceLock::new())
+            .collect();
+        let mut set = Self {
+            seed,
+            perms,
+            tables: Vec::new(),
+        };
+        set.tables = (0..TABLE_DIMS)
             .map(|d| {
-                let perm = &data[offsets[d]..offsets[d + 1]];
+                let perm = set.get(d);
                 DigitTable::new(u64::from(PRIMES[d]), |x| u64::from(perm[x as usize]))
             })
             .collect();
-        Self {
-            data,
-            offsets,
-            tables,
+        set
+    }
+
+    /// Permutation `d` (< [`PRIME_TABLE_SIZE`]) of the set seeded with `seed`.
+    fn shuffle(seed: u64, d: usize) -> Box<[u16]> {
+        // Output d of SplitMix64(seed): the state after d + 1 steps, mixed.
+        let mut seeder =
+            SplitMix64::new(seed.wrapping_add((d as u64).wrapping_mul(SPLITMIX_GAMMA)));
+        let mut rng = SplitMix64::new(seeder.next_u64());
+        let mut perm: Box<[u16]> = (0..PRIMES[d] as u16).collect();
+        for i in (1..perm.len()).rev() {
+            let j = rng.below(i as u64 + 1) as usize;
+            perm.swap(i, j);
         }
+        perm
     }
 
     /// [`scrambled_radical_inverse`] with this set's permutation for `dim` (the same value bit
@@ -506,17 +519,16 @@ impl DigitPermutations {
     /// [`PRIME_TABLE_SIZE`]), ready for [`scrambled_radical_inverse`].
     pub fn get(&self, dim: usize) -> &[u16] {
         let d = dim % PRIME_TABLE_SIZE;
-        match (self.offsets.get(d), self.offsets.get(d + 1)) {
-            (Some(&lo), Some(&hi)) => self.data.get(lo..hi).unwrap_or(&[]),
-            _ => &[],
-        }
+        self.perms[d].get_or_init(|| Self::shuffle(self.seed, d))
     }
 }
 
 impl std::fmt::Debug for DigitPermutations {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let built = self.perms.iter().filter(|p| p.get().is_some()).count();
         f.debug_struct("DigitPermutations")
-            .field("entries", &self.data.len())
+            .field("seed", &self.seed)
+            .field("built", &built)
             .finish()
     }
 }

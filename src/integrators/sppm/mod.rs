@@ -337,13 +337,23 @@ impl TiledPixels {
 
     /// Reorder tile-ordered values into row-major order of the bounds.
     pub fn to_row_major<T: Copy + Default>(&self, values: &[T]) -> Vec<T> {
+        self.map_to_row_major(values, |v| *v)
+    }
+
+    /// `f` of each tile-ordered value, in row-major order of the bounds (one buffer, no copy
+    /// of `values` in between).
+    pub fn map_to_row_major<T, U: Copy + Default>(
+        &self,
+        values: &[T],
+        f: impl Fn(&T) -> U,
+    ) -> Vec<U> {
         let w = self.bounds.width();
-        let mut out = vec![T::default(); self.bounds.area()];
+        let mut out = vec![U::default(); self.bounds.area()];
         for t in &self.tiles {
             for ty in 0..t.h {
                 for tx in 0..t.w {
                     let dst = (t.y0 - self.bounds.y0 + ty) * w + (t.x0 - self.bounds.x0 + tx);
-                    out[dst] = values[t.start + ty * t.w + tx];
+                    out[dst] = f(&values[t.start + ty * t.w + tx]);
                 }
             }
         }
