@@ -13,7 +13,7 @@
 /// buffers (the film's sums, a BVH build's temporaries, the images that are encoded) come from
 /// the heap, where freeing them rarely lowers the resident size. Fixing the threshold at its
 /// default keeps the dynamic rule off: on killeroo-simple with the path tracer the peak
-/// resident size falls from 37 to 29 MB; the extra page faults cost well under 1 % of a render.
+/// resident size falls from 36 to 29 MiB; the extra page faults cost well under 1 % of a render.
 /// Called once by the binary at start (the Python module leaves its host's allocator alone).
 #[allow(unsafe_code)]
 pub fn return_large_blocks_to_the_system() {

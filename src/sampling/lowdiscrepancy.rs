@@ -451,7 +451,7 @@ impl SplitMix64 {
 
 /// Random digit permutations for every prime base of the table: permutation `dim` is a uniformly
 /// shuffled `0..PRIMES[dim]`, deterministic in the seed. All of them would be about 3.7 million
-/// `u16` entries (7.3 MB), but a render reads only the few dozen dimensions its paths use: each
+/// `u16` entries (7.4 MiB), but a render reads only the few dozen dimensions its paths use: each
 /// permutation is built the first time it is asked for (its shuffle has its own seed, so the
 /// order of first use does not matter), the first [`TABLE_DIMS`] at once for their digit tables.
 pub struct DigitPermutations {
