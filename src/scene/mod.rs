@@ -74,8 +74,9 @@ pub struct Scene {
     pub warnings: Vec<Warning>,
     /// some texture filters with screen-space derivatives (camera rays then carry them)
     pub needs_differentials: bool,
-    /// FNV-1a 64 of the texts of the scene files (in the order parsed, with their includes):
-    /// what checkpoints record to recognise the scene
+    /// FNV-1a 64 of the texts of the scene files (in the order parsed, with their includes) and
+    /// of the contents of every file read to build it (meshes, images, tables): what
+    /// checkpoints record to recognise the scene
     pub source_hash: u64,
     /// the camera or some geometry moves during the shutter (camera rays and photons then
     /// carry a time sample; without motion they take none, so static images do not change)

@@ -377,3 +377,73 @@ fn wrong_parts_and_checkpoints_are_refused_and_change_nothing() {
     );
     assert_eq!(bytes(Path::new(&img)), before);
 }
+
+#[test]
+fn a_resume_after_a_mesh_or_image_the_scene_reads_changed_is_refused() {
+    let dir = TempDir::new("ckpt-aux-files");
+    let ply = |z: f32| {
+        format!(
+            "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n\
+             property float z\nelement face 2\nproperty list uchar int vertex_indices\n\
+             end_header\n-5 0 -5\n-5 0 {z}\n5 0 {z}\n5 0 -5\n3 0 1 2\n3 0 2 3\n"
+        )
+    };
+    // A 2 × 1 PFM texture.
+    let pfm = |v: f32| {
+        let mut b = b"PF\n2 1\n-1.0\n".to_vec();
+        for x in [v, v, v, 0.2, 0.2, 0.2] {
+            b.extend_from_slice(&x.to_le_bytes());
+        }
+        b
+    };
+    std::fs::write(dir.path("floor.ply"), ply(5.0)).unwrap();
+    std::fs::write(dir.path("tex.pfm"), pfm(0.7)).unwrap();
+    let scene = dir.path("scene.pbrt");
+    std::fs::write(
+        &scene,
+        r#"
+LookAt 0 2 5  0 0.5 0  0 1 0
+Camera "perspective" "float fov" [ 45 ]
+Film "image" "integer xresolution" [ 24 ] "integer yresolution" [ 16 ]
+Integrator "sppm" "integer numiterations" [ 4 ] "integer photonsperiteration" [ 20000 ]
+WorldBegin
+LightSource "point" "point from" [ 1 3 1 ] "rgb I" [ 10 10 10 ]
+Texture "t" "spectrum" "imagemap" "string filename" "tex.pfm"
+Material "matte" "texture Kd" "t"
+Shape "plymesh" "string filename" "floor.ply"
+WorldEnd
+"#,
+    )
+    .unwrap();
+    let s = scene.to_str().unwrap();
+    let ck = dir.arg("state.exr");
+    let img = dir.arg("img.pfm");
+    let first = || {
+        ok(&run(&[
+            s,
+            "--quiet",
+            "--iterations",
+            "2",
+            "--checkpoint",
+            &ck,
+            "--outfile",
+            &img,
+        ]))
+    };
+    let resume = || run(&["--quiet", "--resume", &ck, "--iterations", "4"]);
+    // Unchanged files: the resume goes on.
+    first();
+    ok(&resume());
+    // A changed mesh, then a changed texture: refused, the image untouched.
+    for (file, changed, original) in [
+        ("floor.ply", ply(4.0).into_bytes(), ply(5.0).into_bytes()),
+        ("tex.pfm", pfm(0.6), pfm(0.7)),
+    ] {
+        first();
+        let before = bytes(Path::new(&img));
+        std::fs::write(dir.path(file), &changed).unwrap();
+        fails_with(&resume(), "other scene files");
+        assert_eq!(bytes(Path::new(&img)), before, "{file}");
+        std::fs::write(dir.path(file), &original).unwrap();
+    }
+}

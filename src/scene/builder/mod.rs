@@ -116,6 +116,8 @@ pub struct Builder {
     light_locs: Vec<Loc>,
     /// FNV-1a 64 of the texts of the scene files parsed (with their includes)
     pub(crate) source_hash: u64,
+    /// the contents of every file read while building (meshes, images, tables as well)
+    reads: crate::fileio::ContentHash,
     /// subsurface profile tables by (g, η) bits
     bssrdf_tables: HashMap<(u32, u32), Arc<crate::bssrdf::BssrdfTable>>,
     /// `MakeNamedMedium`: the media and their names
@@ -186,6 +188,7 @@ impl Builder {
             camera_medium: NONE,
             light_locs: Vec::new(),
             source_hash: crate::integrators::sppm::state::FNV_START,
+            reads: crate::fileio::ContentHash::start(),
         }
     }
 

@@ -51,7 +51,11 @@ impl Builder {
             sampler,
             filter,
             needs_differentials,
-            source_hash: self.source_hash,
+            // The texts (a scene given as a string has no file) and every file read.
+            source_hash: crate::integrators::sppm::state::fnv1a(
+                self.source_hash,
+                &self.reads.value().to_le_bytes(),
+            ),
             has_motion,
             warnings: self.warnings,
             media: self.media,
