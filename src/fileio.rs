@@ -3,6 +3,7 @@
 //! the file system reports, so that a device (`/dev/zero`), a pipe or a file that keeps growing
 //! cannot make the reader run until memory is gone.
 
+use crate::integrators::sppm::state::{fnv1a, FNV_PRIME, FNV_START};
 use std::cell::Cell;
 use std::io::{self, Read};
 use std::path::Path;
@@ -26,13 +27,13 @@ impl ContentHash {
     /// Starts hashing this thread's reads.
     pub fn start() -> Self {
         ContentHash {
-            outer: READS.replace(Some(HASH_START)),
+            outer: READS.replace(Some(FNV_START)),
         }
     }
 
     /// The hash of the contents read since [`ContentHash::start`], in the order read.
     pub fn value(&self) -> u64 {
-        READS.get().unwrap_or(HASH_START)
+        READS.get().unwrap_or(FNV_START)
     }
 }
 
@@ -45,9 +46,6 @@ impl Drop for ContentHash {
     }
 }
 
-const HASH_START: u64 = 0xcbf2_9ce4_8422_2325;
-const HASH_PRIME: u64 = 0x0000_0100_0000_01b3;
-
 /// FNV-1a's step over 8-byte words (the tail byte by byte): a file of hundreds of megabytes
 /// hashes in well under a second. Every step is a bijection of the state, so any one changed
 /// word changes the result.
@@ -56,12 +54,9 @@ fn hash_words(mut h: u64, bytes: &[u8]) -> u64 {
     for w in &mut words {
         let mut v = [0u8; 8];
         v.copy_from_slice(w);
-        h = (h ^ u64::from_le_bytes(v)).wrapping_mul(HASH_PRIME);
+        h = (h ^ u64::from_le_bytes(v)).wrapping_mul(FNV_PRIME);
     }
-    for &b in words.remainder() {
-        h = (h ^ u64::from(b)).wrapping_mul(HASH_PRIME);
-    }
-    h
+    fnv1a(h, words.remainder())
 }
 
 /// Folds a file's bytes into this thread's [`ContentHash`], if one is alive.
@@ -160,7 +155,7 @@ mod tests {
         {
             let inner = ContentHash::start();
             read_regular_file(&a).unwrap();
-            assert_ne!(inner.value(), HASH_START);
+            assert_ne!(inner.value(), FNV_START);
         }
         assert_ne!(outer.value(), before);
         drop(outer);

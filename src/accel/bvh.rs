@@ -35,6 +35,13 @@ impl Node {
     fn count(&self) -> u32 {
         self.meta & 0xffff
     }
+
+    fn bounds(&self) -> Bounds3 {
+        Bounds3 {
+            min: Vec3::from_array(self.min),
+            max: Vec3::from_array(self.max),
+        }
+    }
 }
 
 /// Traversal node: up to four children's boxes (structure of arrays) and their links.
@@ -84,11 +91,7 @@ impl Default for Bvh {
 }
 
 fn node_area(n: &Node) -> f32 {
-    Bounds3 {
-        min: Vec3::from_array(n.min),
-        max: Vec3::from_array(n.max),
-    }
-    .surface_area()
+    n.bounds().surface_area()
 }
 
 /// Collapses the depth-first binary tree into 4-wide nodes: each wide node takes a binary
@@ -249,13 +252,9 @@ impl Bvh {
         let nodes = build_recursive(&mut refs, 0, 0);
         let order = refs.iter().map(|r| r.index).collect();
         let wide = widen(&nodes);
-        let root = &nodes[0];
         let bvh = Bvh {
             wide,
-            bounds: Bounds3 {
-                min: Vec3::from_array(root.min),
-                max: Vec3::from_array(root.max),
-            },
+            bounds: nodes[0].bounds(),
             binary_nodes: nodes.len(),
             depth: binary_depth(&nodes, 0),
         };

@@ -454,19 +454,13 @@ impl SplitMix64 {
 /// `u16` entries (7.4 MiB), but a render reads only the few dozen dimensions its paths use: each
 /// permutation is built the first time it is asked for (its shuffle has its own seed, so the
 /// order of first use does not matter), the first [`TABLE_DIMS`] at once for their digit tables.
+#[derive(Clone)]
 pub struct DigitPermutations {
     seed: u64,
     /// permutation `d`, once built
     perms: Vec<std::sync::OnceLock<Box<[u16]>>>,
     /// digit tables of the first [`TABLE_DIMS`] permutations
     tables: Vec<DigitTable>,
-}
-
-impl Clone for DigitPermutations {
-    /// A new set with the same seed (the same permutations, built again as they are used).
-    fn clone(&self) -> Self {
-        Self::new(self.seed)
-    }
 }
 
 impl DigitPermutations {

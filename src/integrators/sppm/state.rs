@@ -318,13 +318,16 @@ pub fn global_image(ck: &Checkpoint) -> Option<Vec<Rgb>> {
 pub fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
     for b in bytes {
         h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        h = h.wrapping_mul(FNV_PRIME);
     }
     h
 }
 
 /// FNV-1a's offset basis.
 pub const FNV_START: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a's 64-bit prime.
+pub const FNV_PRIME: u64 = 0x0000_0100_0000_01b3;
 
 // ---- the EXR file ----------------------------------------------------------------------
 
