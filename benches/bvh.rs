@@ -8,7 +8,7 @@
 //! `--features embree` (needs Debian's `libembree-dev`) the same rays also go through Embree 3,
 //! one ray at a time on one thread, and the ratios of the rates are printed.
 
-use caustica::accel::{Geometry, PrimInfo, ShapeRef};
+use caustica::accel::{Geometry, PrimInfo, ShapeRef, Width};
 use caustica::geometry::{vec3, Ray, Vec3};
 use caustica::sampling::{uniform_sample_sphere, Rng};
 use caustica::shapes::{TriangleMesh, NONE};
@@ -157,16 +157,12 @@ fn rate(rays: &[Ray], mut f: impl FnMut(&Ray) -> bool) -> (f64, usize) {
     (rays.len() as f64 / t.elapsed().as_secs_f64() / 1e6, n)
 }
 
-fn bench_mesh(name: &str, mesh: TriangleMesh, n_rays: usize) {
-    let n_tris = mesh.len();
-    #[cfg(feature = "embree")]
-    let (ep, ei): (Vec<[f32; 3]>, Vec<u32>) = (
-        mesh.p.iter().map(|v| [v.x, v.y, v.z]).collect(),
-        mesh.indices.clone(),
-    );
+/// Builds the mesh's geometry with traversal nodes of `width`; returns it and the build time.
+fn build(mesh: &TriangleMesh, width: Width) -> (Geometry, std::time::Duration) {
     let mut geo = Geometry::default();
-    geo.meshes.push(mesh);
-    let prims: Vec<PrimInfo> = (0..n_tris as u32)
+    geo.node_width = Some(width);
+    geo.meshes.push(mesh.clone());
+    let prims: Vec<PrimInfo> = (0..mesh.len() as u32)
         .map(|tri| PrimInfo {
             shape: ShapeRef::Triangle { mesh: 0, tri },
             material: 0,
@@ -177,25 +173,55 @@ fn bench_mesh(name: &str, mesh: TriangleMesh, n_rays: usize) {
         .collect();
     let t = Instant::now();
     geo.finish(prims);
-    let build = t.elapsed();
-    let (rays, shadow) = incoherent_rays(geo.bounds(), n_rays);
-    // One thread: the figure of merit of the intersection code itself.
-    let (closest, hits) = rate(&rays, |r| geo.intersect(r).is_some());
-    let (any, occl) = rate(&shadow, |r| geo.occluded(r));
-    let stats = geo.stats();
-    println!("{name}: {n_tris} triangles, {} BVH nodes", stats.nodes);
-    println!(
-        "  caustica build {:8.1} ms ({} threads)",
-        build.as_secs_f64() * 1e3,
-        rayon::current_num_threads()
-    );
-    println!(
-        "  caustica closest hit {closest:6.2} Mrays/s, shadow {any:6.2} Mrays/s (1 thread; {:.0}% hit, {:.0}% occluded)",
-        100.0 * hits as f64 / n_rays as f64,
-        100.0 * occl as f64 / n_rays as f64
-    );
+    (geo, t.elapsed())
+}
+
+fn bench_mesh(name: &str, mesh: TriangleMesh, n_rays: usize) {
+    let n_tris = mesh.len();
+    // Every width this processor traverses, the widest (the renderer's choice) last.
+    // CAUSTICA_BENCH_WIDTH=4 or 8 measures only that width.
+    let widths: &[Width] = match (
+        std::env::var("CAUSTICA_BENCH_WIDTH").as_deref(),
+        Width::best(),
+    ) {
+        (Ok("4"), _) | (_, Width::Four) => &[Width::Four],
+        (Ok("8"), _) => &[Width::Eight],
+        _ => &[Width::Four, Width::Eight],
+    };
+    let mut best = (0.0, 0.0, 0, 0);
+    for &width in widths {
+        let (geo, build) = build(&mesh, width);
+        let (rays, shadow) = incoherent_rays(geo.bounds(), n_rays);
+        // One thread: the figure of merit of the intersection code itself.
+        let (closest, hits) = rate(&rays, |r| geo.intersect(r).is_some());
+        let (any, occl) = rate(&shadow, |r| geo.occluded(r));
+        if width == widths[0] {
+            println!(
+                "{name}: {n_tris} triangles, {} BVH nodes",
+                geo.stats().nodes
+            );
+        }
+        let lanes = if width == Width::Eight { 8 } else { 4 };
+        println!(
+            "  caustica {lanes}-wide build {:8.1} ms ({} threads); closest hit {closest:6.2} Mrays/s, shadow {any:6.2} Mrays/s (1 thread; {:.0}% hit, {:.0}% occluded)",
+            build.as_secs_f64() * 1e3,
+            rayon::current_num_threads(),
+            100.0 * hits as f64 / n_rays as f64,
+            100.0 * occl as f64 / n_rays as f64
+        );
+        best = (closest, any, hits, occl);
+    }
+    if Width::best() == Width::Eight {
+        println!("  (the renderer traverses 8-wide nodes here)");
+    }
     #[cfg(feature = "embree")]
     {
+        let (closest, any, hits, occl) = best;
+        let (ep, ei): (Vec<[f32; 3]>, Vec<u32>) = (
+            mesh.p.iter().map(|v| [v.x, v.y, v.z]).collect(),
+            mesh.indices.clone(),
+        );
+        let (rays, shadow) = incoherent_rays(build(&mesh, Width::Four).0.bounds(), n_rays);
         let t = Instant::now();
         let e = embree::Scene::new(&ep, &ei, rayon::current_num_threads());
         let ebuild = t.elapsed();
@@ -211,6 +237,8 @@ fn bench_mesh(name: &str, mesh: TriangleMesh, n_rays: usize) {
             any / eany
         );
     }
+    #[cfg(not(feature = "embree"))]
+    let _ = best;
 }
 
 fn main() {

@@ -1,7 +1,8 @@
-//! A binary bounding volume hierarchy built with the binned surface area heuristic, in
-//! parallel. For traversal each interior node is stored as one 64-byte cache line holding
-//! the boxes of both children, so a step tests two boxes with one memory fetch and descends
-//! into the nearer hit child first.
+//! A bounding volume hierarchy built with the binned surface area heuristic, in parallel,
+//! as a binary tree, then collapsed into wide nodes for traversal: eight children per node
+//! where the processor has AVX (one node test is one pass of 8-lane instructions), four
+//! (SSE) elsewhere. Each wide node stores its children's boxes as a structure of arrays, so
+//! a step tests all of them at once and descends into the nearest hit child first.
 //!
 //! The hierarchy knows only boxes: the caller keeps its primitives in the order
 //! [`Bvh::build`] returns and supplies the primitive test as a closure, which is
@@ -44,36 +45,66 @@ impl Node {
     }
 }
 
-/// Traversal node: up to four children's boxes (structure of arrays) and their links.
+/// Traversal node: up to `W` children's boxes (structure of arrays) and their links.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
-struct Node4 {
+struct WideNode<const W: usize> {
     /// rows 0–2: the children's lower x, y, z; rows 3–5: their upper x, y, z
-    b: [[f32; 4]; 6],
+    b: [[f32; W]; 6],
     /// leaf child: first primitive; interior child: node index
-    child: [u32; 4],
+    child: [u32; W],
     /// leaf child: primitive count (> 0); interior child: 0; empty slot: 0 with an empty box
-    count: [u32; 4],
+    count: [u32; W],
 }
 
-const EMPTY_NODE4: Node4 = Node4 {
-    b: [
-        [f32::INFINITY; 4],
-        [f32::INFINITY; 4],
-        [f32::INFINITY; 4],
-        [f32::NEG_INFINITY; 4],
-        [f32::NEG_INFINITY; 4],
-        [f32::NEG_INFINITY; 4],
-    ],
-    child: [0; 4],
-    count: [0; 4],
-};
+impl<const W: usize> WideNode<W> {
+    const EMPTY: Self = WideNode {
+        b: [
+            [f32::INFINITY; W],
+            [f32::INFINITY; W],
+            [f32::INFINITY; W],
+            [f32::NEG_INFINITY; W],
+            [f32::NEG_INFINITY; W],
+            [f32::NEG_INFINITY; W],
+        ],
+        child: [0; W],
+        count: [0; W],
+    };
+}
 
-/// A built hierarchy: the 4-wide nodes that traversal reads, and what statistics and tests
+/// How many children a traversal node has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Width {
+    /// four (SSE, every x86_64 processor)
+    Four,
+    /// eight (AVX; only where the processor has it)
+    Eight,
+}
+
+impl Width {
+    /// The widest this processor traverses: eight with AVX, else four.
+    pub fn best() -> Width {
+        #[cfg(target_arch = "x86_64")]
+        if crate::geometry::simd::avx::available() {
+            return Width::Eight;
+        }
+        Width::Four
+    }
+}
+
+/// The traversal nodes, of one width for the whole hierarchy.
+#[derive(Clone, Debug)]
+enum WideNodes {
+    Four(Vec<WideNode<4>>),
+    /// only built where [`Width::best`] found AVX (the traversal is compiled with it)
+    Eight(Vec<WideNode<8>>),
+}
+
+/// A built hierarchy: the wide nodes that traversal reads, and what statistics and tests
 /// want of the binary tree they were collapsed from (which is not kept).
 #[derive(Clone, Debug)]
 pub struct Bvh {
-    wide: Vec<Node4>,
+    wide: WideNodes,
     bounds: Bounds3,
     binary_nodes: usize,
     depth: usize,
@@ -82,7 +113,7 @@ pub struct Bvh {
 impl Default for Bvh {
     fn default() -> Self {
         Bvh {
-            wide: Vec::new(),
+            wide: WideNodes::Four(Vec::new()),
             bounds: Bounds3::EMPTY,
             binary_nodes: 0,
             depth: 0,
@@ -94,23 +125,23 @@ fn node_area(n: &Node) -> f32 {
     n.bounds().surface_area()
 }
 
-/// Collapses the depth-first binary tree into 4-wide nodes: each wide node takes a binary
+/// Collapses the depth-first binary tree into `W`-wide nodes: each wide node takes a binary
 /// node's children and repeatedly opens the interior child of largest area until it has
-/// four. Wide nodes are laid out depth first.
-fn widen(nodes: &[Node]) -> Vec<Node4> {
-    let mut wide = Vec::with_capacity(nodes.len() / 3 + 1);
+/// `W`. Wide nodes are laid out depth first.
+fn widen<const W: usize>(nodes: &[Node]) -> Vec<WideNode<W>> {
+    let mut wide = Vec::with_capacity(nodes.len() / (W - 1) + 1);
     if nodes.is_empty() {
         return wide;
     }
-    fn fill(nodes: &[Node], root: usize, wide: &mut Vec<Node4>) -> usize {
+    fn fill<const W: usize>(nodes: &[Node], root: usize, wide: &mut Vec<WideNode<W>>) -> usize {
         let slot = wide.len();
-        wide.push(EMPTY_NODE4);
+        wide.push(WideNode::EMPTY);
         let mut kids: Vec<usize> = if nodes[root].count() > 0 {
             vec![root]
         } else {
             vec![root + 1, root + nodes[root].offset as usize]
         };
-        while kids.len() < 4 {
+        while kids.len() < W {
             let best = kids
                 .iter()
                 .enumerate()
@@ -126,7 +157,7 @@ fn widen(nodes: &[Node]) -> Vec<Node4> {
             kids.insert(i, k + nodes[k].offset as usize);
             kids.insert(i, k + 1);
         }
-        let mut n = EMPTY_NODE4;
+        let mut n = WideNode::EMPTY;
         for (j, &k) in kids.iter().enumerate() {
             let c = &nodes[k];
             for a in 0..3 {
@@ -206,10 +237,15 @@ impl RayBoxes {
     }
 }
 
-impl RayBoxes {
-    /// Entry distances into the four boxes of `n` and the mask of boxes hit within t_max.
+/// The slab test of all children of a `W`-wide node: their entry distances and the mask of
+/// those hit within t_max. Both widths give, lane for lane, the same results.
+trait WideTest<const W: usize> {
+    fn hit_wide(&self, n: &WideNode<W>, t_max: f32) -> ([f32; W], u32);
+}
+
+impl WideTest<4> for RayBoxes {
     #[inline(always)]
-    fn hit4(&self, n: &Node4, t_max: f32) -> ([f32; 4], u32) {
+    fn hit_wide(&self, n: &WideNode<4>, t_max: f32) -> ([f32; 4], u32) {
         let scale = F4::splat(1.0 + 2.0 * gamma(3));
         let o = [self.o.x, self.o.y, self.o.z];
         let inv = [self.inv_d.x, self.inv_d.y, self.inv_d.z];
@@ -226,6 +262,185 @@ impl RayBoxes {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+impl RayBoxes {
+    /// The eight-box test with AVX lanes (the same operations as the four-box one).
+    #[target_feature(enable = "avx")]
+    #[inline]
+    fn hit8(&self, n: &WideNode<8>, t_max: f32) -> ([f32; 8], u32) {
+        use crate::geometry::simd::avx::F8;
+        let scale = F8::splat(1.0 + 2.0 * gamma(3));
+        let o = [self.o.x, self.o.y, self.o.z];
+        let inv = [self.inv_d.x, self.inv_d.y, self.inv_d.z];
+        let mut t0 = F8::splat(0.0);
+        let mut t1 = F8::splat(t_max);
+        for a in 0..3 {
+            let (oa, ia) = (F8::splat(o[a]), F8::splat(inv[a]));
+            let tn = F8::load(&n.b[self.near[a]]).sub(oa).mul(ia);
+            let tf = F8::load(&n.b[self.far[a]]).sub(oa).mul(ia).mul(scale);
+            t0 = t0.max(tn);
+            t1 = t1.min(tf);
+        }
+        (t0.to_array(), t0.le_bits(t1))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl WideTest<8> for RayBoxes {
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn hit_wide(&self, n: &WideNode<8>, t_max: f32) -> ([f32; 8], u32) {
+        // SAFETY: 8-wide nodes exist only where `Width::best` found AVX, and they are
+        // traversed only inside functions compiled with it (`closest8`, `any8`).
+        unsafe { self.hit8(n, t_max) }
+    }
+}
+
+/// Most binary levels a hierarchy has: SAH splits up to `MAX_SAH_DEPTH`, then medians,
+/// which halve at most 2³² primitives down to leaves.
+const MAX_BINARY_DEPTH: usize = MAX_SAH_DEPTH + 34;
+
+/// Traversal stack entries a `W`-wide node walk can need: every wide node on the path
+/// pushes at most `W − 1` children and spans at least one binary level.
+const fn stack_size(w: usize) -> usize {
+    (w - 1) * MAX_BINARY_DEPTH
+}
+
+/// Closest-hit walk of `W`-wide nodes (see [`Bvh::traverse_leaves`]).
+#[inline(always)]
+fn closest<const W: usize, const S: usize, F: FnMut(u32, u32, &mut f32) -> bool>(
+    nodes: &[WideNode<W>],
+    rb: &RayBoxes,
+    t_max: &mut f32,
+    mut test: F,
+) -> bool
+where
+    RayBoxes: WideTest<W>,
+{
+    if nodes.is_empty() {
+        return false;
+    }
+    let mut hit = false;
+    // (node, entry distance): popped nodes beyond the current closest hit are skipped.
+    let mut stack: Stack<(u32, f32), S> = Stack::new();
+    let mut cur = 0usize;
+    loop {
+        let node = &nodes[cur];
+        let (t, mask) = rb.hit_wide(node, *t_max);
+        // Hit children in ascending entry distance.
+        let mut ord = [0usize; W];
+        let mut n = 0;
+        let mut m = mask;
+        while m != 0 {
+            let j = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let mut k = n;
+            while k > 0 && t[ord[k - 1]] > t[j] {
+                ord[k] = ord[k - 1];
+                k -= 1;
+            }
+            ord[k] = j;
+            n += 1;
+        }
+        let mut inner = [0usize; W];
+        let mut ni = 0;
+        for &j in &ord[..n] {
+            if t[j] > *t_max {
+                continue;
+            }
+            if node.count[j] > 0 {
+                if test(node.child[j], node.count[j], t_max) {
+                    hit = true;
+                }
+            } else {
+                inner[ni] = j;
+                ni += 1;
+            }
+        }
+        if ni == 0 {
+            loop {
+                let Some((c, tc)) = stack.pop() else {
+                    return hit;
+                };
+                if tc <= *t_max {
+                    cur = c as usize;
+                    break;
+                }
+            }
+        } else {
+            // Push the farther ones (farthest first), descend into the nearest.
+            for &j in inner[1..ni].iter().rev() {
+                stack.push((node.child[j], t[j]));
+            }
+            cur = node.child[inner[0]] as usize;
+        }
+    }
+}
+
+/// Any-hit walk of `W`-wide nodes (see [`Bvh::any_hit_leaves`]).
+#[inline(always)]
+fn any<const W: usize, const S: usize, F: FnMut(u32, u32, f32) -> bool>(
+    nodes: &[WideNode<W>],
+    rb: &RayBoxes,
+    t_max: f32,
+    mut test: F,
+) -> bool
+where
+    RayBoxes: WideTest<W>,
+{
+    if nodes.is_empty() {
+        return false;
+    }
+    let mut stack: Stack<u32, S> = Stack::new();
+    let mut cur = 0usize;
+    loop {
+        let node = &nodes[cur];
+        let (_, mut mask) = rb.hit_wide(node, t_max);
+        let mut next = None;
+        while mask != 0 {
+            let j = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if node.count[j] > 0 {
+                if test(node.child[j], node.count[j], t_max) {
+                    return true;
+                }
+            } else if next.is_none() {
+                next = Some(node.child[j]);
+            } else {
+                stack.push(node.child[j]);
+            }
+        }
+        match next.or_else(|| stack.pop()) {
+            Some(c) => cur = c as usize,
+            None => return false,
+        }
+    }
+}
+
+/// [`closest`] of 8-wide nodes, compiled with AVX (the leaf test inlines into it too).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn closest8<F: FnMut(u32, u32, &mut f32) -> bool>(
+    nodes: &[WideNode<8>],
+    rb: &RayBoxes,
+    t_max: &mut f32,
+    test: F,
+) -> bool {
+    closest::<8, { stack_size(8) }, F>(nodes, rb, t_max, test)
+}
+
+/// [`any`] of 8-wide nodes, compiled with AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn any8<F: FnMut(u32, u32, f32) -> bool>(
+    nodes: &[WideNode<8>],
+    rb: &RayBoxes,
+    t_max: f32,
+    test: F,
+) -> bool {
+    any::<8, { stack_size(8) }, F>(nodes, rb, t_max, test)
+}
+
 impl Bvh {
     /// Builds over primitive bounds; returns the hierarchy and the primitive order its
     /// leaves refer to (leaf ranges index into that order).
@@ -236,6 +451,12 @@ impl Bvh {
     /// [`Self::build`] knowing which primitives the caller tests four at a time (`packable[i]`,
     /// missing entries false): the cost model prices a leaf of such primitives by its packets.
     pub fn build_with(bounds: &[Bounds3], packable: &[bool]) -> (Bvh, Vec<u32>) {
+        Self::build_wide(bounds, packable, Width::best())
+    }
+
+    /// [`Self::build_with`] with nodes of the given width (eight falls back to four where
+    /// the processor lacks AVX).
+    pub fn build_wide(bounds: &[Bounds3], packable: &[bool], width: Width) -> (Bvh, Vec<u32>) {
         let mut refs: Vec<PrimRef> = bounds
             .iter()
             .enumerate()
@@ -251,7 +472,10 @@ impl Bvh {
         }
         let nodes = build_recursive(&mut refs, 0, 0);
         let order = refs.iter().map(|r| r.index).collect();
-        let wide = widen(&nodes);
+        let wide = match (width, Width::best()) {
+            (Width::Eight, Width::Eight) => WideNodes::Eight(widen(&nodes)),
+            _ => WideNodes::Four(widen(&nodes)),
+        };
         let bvh = Bvh {
             wide,
             bounds: nodes[0].bounds(),
@@ -295,69 +519,20 @@ impl Bvh {
     /// stores it (`child` and `count` as built, or as rewritten through [`Self::leaves_mut`])
     /// and, on a closer hit, lowers `t_max` and returns true.
     #[inline(always)]
+    #[allow(unsafe_code)]
     pub fn traverse_leaves<F: FnMut(u32, u32, &mut f32) -> bool>(
         &self,
         rb: &RayBoxes,
         t_max: &mut f32,
-        mut test: F,
+        test: F,
     ) -> bool {
-        if self.wide.is_empty() {
-            return false;
-        }
-        let mut hit = false;
-        // (node, entry distance): popped nodes beyond the current closest hit are skipped.
-        let mut stack: Stack<(u32, f32), 96> = Stack::new();
-        let mut cur = 0usize;
-        loop {
-            let node = &self.wide[cur];
-            let (t, mask) = rb.hit4(node, *t_max);
-            // Hit children in ascending entry distance.
-            let mut ord = [0usize; 4];
-            let mut n = 0;
-            let mut m = mask;
-            while m != 0 {
-                let j = m.trailing_zeros() as usize;
-                m &= m - 1;
-                let mut k = n;
-                while k > 0 && t[ord[k - 1]] > t[j] {
-                    ord[k] = ord[k - 1];
-                    k -= 1;
-                }
-                ord[k] = j;
-                n += 1;
-            }
-            let mut inner = [0usize; 4];
-            let mut ni = 0;
-            for &j in &ord[..n] {
-                if t[j] > *t_max {
-                    continue;
-                }
-                if node.count[j] > 0 {
-                    if test(node.child[j], node.count[j], t_max) {
-                        hit = true;
-                    }
-                } else {
-                    inner[ni] = j;
-                    ni += 1;
-                }
-            }
-            if ni == 0 {
-                loop {
-                    let Some((c, tc)) = stack.pop() else {
-                        return hit;
-                    };
-                    if tc <= *t_max {
-                        cur = c as usize;
-                        break;
-                    }
-                }
-            } else {
-                // Push the farther ones (farthest first), descend into the nearest.
-                for &j in inner[1..ni].iter().rev() {
-                    stack.push((node.child[j], t[j]));
-                }
-                cur = node.child[inner[0]] as usize;
-            }
+        match &self.wide {
+            WideNodes::Four(n) => closest::<4, { stack_size(4) }, F>(n, rb, t_max, test),
+            // SAFETY: 8-wide nodes are built only where the processor has AVX.
+            #[cfg(target_arch = "x86_64")]
+            WideNodes::Eight(n) => unsafe { closest8(n, rb, t_max, test) },
+            #[cfg(not(target_arch = "x86_64"))]
+            WideNodes::Eight(_) => unreachable!("8-wide nodes need AVX"),
         }
     }
 
@@ -377,50 +552,48 @@ impl Bvh {
     /// Any-hit traversal by leaves (see [`Self::traverse_leaves`]): stops at the first leaf
     /// for which `test(child, count, t_max)` is true.
     #[inline(always)]
+    #[allow(unsafe_code)]
     pub fn any_hit_leaves<F: FnMut(u32, u32, f32) -> bool>(
         &self,
         rb: &RayBoxes,
         t_max: f32,
-        mut test: F,
+        test: F,
     ) -> bool {
-        if self.wide.is_empty() {
-            return false;
-        }
-        let mut stack: Stack<u32, 96> = Stack::new();
-        let mut cur = 0usize;
-        loop {
-            let node = &self.wide[cur];
-            let (_, mut mask) = rb.hit4(node, t_max);
-            let mut next = None;
-            while mask != 0 {
-                let j = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                if node.count[j] > 0 {
-                    if test(node.child[j], node.count[j], t_max) {
-                        return true;
-                    }
-                } else if next.is_none() {
-                    next = Some(node.child[j]);
-                } else {
-                    stack.push(node.child[j]);
-                }
-            }
-            match next.or_else(|| stack.pop()) {
-                Some(c) => cur = c as usize,
-                None => return false,
-            }
+        match &self.wide {
+            WideNodes::Four(n) => any::<4, { stack_size(4) }, F>(n, rb, t_max, test),
+            // SAFETY: as in `traverse_leaves`.
+            #[cfg(target_arch = "x86_64")]
+            WideNodes::Eight(n) => unsafe { any8(n, rb, t_max, test) },
+            #[cfg(not(target_arch = "x86_64"))]
+            WideNodes::Eight(_) => unreachable!("8-wide nodes need AVX"),
         }
     }
 
     /// The leaves of the wide hierarchy as (child, count) slots, in node order, for a caller
     /// that re-encodes them (its own leaf tests then decode them). `count` must stay non-zero.
-    pub fn leaves_mut(&mut self) -> impl Iterator<Item = (&mut u32, &mut u32)> {
-        self.wide.iter_mut().flat_map(|n| {
-            n.child
-                .iter_mut()
-                .zip(n.count.iter_mut())
-                .filter(|(_, c)| **c > 0)
-        })
+    pub fn leaves_mut(&mut self) -> Box<dyn Iterator<Item = (&mut u32, &mut u32)> + '_> {
+        fn slots<const W: usize>(
+            nodes: &mut [WideNode<W>],
+        ) -> impl Iterator<Item = (&mut u32, &mut u32)> {
+            nodes.iter_mut().flat_map(|n| {
+                n.child
+                    .iter_mut()
+                    .zip(n.count.iter_mut())
+                    .filter(|(_, c)| **c > 0)
+            })
+        }
+        match &mut self.wide {
+            WideNodes::Four(n) => Box::new(slots(n)),
+            WideNodes::Eight(n) => Box::new(slots(n)),
+        }
+    }
+
+    /// Children per traversal node.
+    pub fn width(&self) -> Width {
+        match self.wide {
+            WideNodes::Four(_) => Width::Four,
+            WideNodes::Eight(_) => Width::Eight,
+        }
     }
 
     /// Maximum depth of the binary tree (for tests and statistics).
@@ -608,10 +781,26 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
 mod tests {
     use super::*;
     use crate::geometry::vec3;
-    use crate::sampling::Rng;
+    use crate::sampling::{uniform_sample_sphere, Rng};
+
+    /// The widths this processor traverses.
+    fn widths() -> Vec<Width> {
+        if Width::best() == Width::Eight {
+            vec![Width::Four, Width::Eight]
+        } else {
+            eprintln!("no AVX here: only the 4-wide nodes are tested");
+            vec![Width::Four]
+        }
+    }
 
     #[test]
     fn finds_same_boxes_as_brute_force() {
+        for width in widths() {
+            same_boxes_as_brute_force(width);
+        }
+    }
+
+    fn same_boxes_as_brute_force(width: Width) {
         let mut rng = Rng::new(3);
         let boxes: Vec<Bounds3> = (0..5000)
             .map(|_| {
@@ -620,7 +809,8 @@ mod tests {
                 Bounds3::new(c - e, c + e)
             })
             .collect();
-        let (bvh, order) = Bvh::build(&boxes);
+        let (bvh, order) = Bvh::build_wide(&boxes, &[], width);
+        assert_eq!(bvh.width(), width);
         let mut sorted = order.clone();
         sorted.sort();
         assert_eq!(sorted, (0..5000).collect::<Vec<u32>>());
@@ -639,10 +829,75 @@ mod tests {
                 visited[order[i as usize] as usize] = true;
                 false
             });
-            for (k, b) in boxes.iter().enumerate() {
-                let node = leaf(*b, 0, 1);
-                if rb.hit(&node, f32::INFINITY) {
-                    assert!(visited[k], "box {k} hit by the ray but not visited");
+            let box_hit = |k: usize| rb.hit(&leaf(boxes[k], 0, 1), f32::INFINITY);
+            for (k, seen) in visited.iter().enumerate() {
+                assert!(
+                    *seen || !box_hit(k),
+                    "box {k} hit by the ray but not visited"
+                );
+            }
+            let any = bvh.any_hit(&rb, f32::INFINITY, |i, _| {
+                box_hit(order[i as usize] as usize)
+            });
+            assert_eq!(any, (0..boxes.len()).any(box_hit));
+        }
+    }
+
+    #[test]
+    fn wide_box_tests_agree_with_the_single_box_test() {
+        let mut rng = Rng::new(11);
+        let random_box = |rng: &mut Rng| {
+            let c = vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 4.0 - Vec3::splat(2.0);
+            let e = vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 0.7;
+            Bounds3::new(c - e, c + e)
+        };
+        for _ in 0..2000 {
+            let mut n4 = WideNode::<4>::EMPTY;
+            let mut n8 = WideNode::<8>::EMPTY;
+            // Some slots stay empty, as in a node with fewer children.
+            let used = 1 + (rng.uniform() * 8.0) as usize % 8;
+            let boxes: Vec<Bounds3> = (0..used).map(|_| random_box(&mut rng)).collect();
+            for (j, b) in boxes.iter().enumerate() {
+                for a in 0..3 {
+                    n8.b[a][j] = b.min[a];
+                    n8.b[3 + a][j] = b.max[a];
+                    if j < 4 {
+                        n4.b[a][j] = b.min[a];
+                        n4.b[3 + a][j] = b.max[a];
+                    }
+                }
+            }
+            let o = vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 6.0 - Vec3::splat(3.0);
+            let d = uniform_sample_sphere(rng.uniform2());
+            let t_max = if rng.uniform() < 0.5 {
+                2.0
+            } else {
+                f32::INFINITY
+            };
+            let rb = RayBoxes::new(o, d);
+            let (t4, m4) = WideTest::<4>::hit_wide(&rb, &n4, t_max);
+            for (j, b) in boxes.iter().enumerate().take(4) {
+                assert_eq!(
+                    m4 & (1 << j) != 0,
+                    rb.hit(&leaf(*b, 0, 1), t_max),
+                    "lane {j}"
+                );
+            }
+            assert_eq!(m4 >> boxes.len().min(4), 0, "an empty slot was hit");
+            #[cfg(target_arch = "x86_64")]
+            if Width::best() == Width::Eight {
+                let (t8, m8) = WideTest::<8>::hit_wide(&rb, &n8, t_max);
+                assert_eq!(m8 & 0xf, m4);
+                assert_eq!(m8 >> boxes.len(), 0, "an empty slot was hit");
+                for (j, b) in boxes.iter().enumerate() {
+                    assert_eq!(
+                        m8 & (1 << j) != 0,
+                        rb.hit(&leaf(*b, 0, 1), t_max),
+                        "lane {j}"
+                    );
+                    if j < 4 && m4 & (1 << j) != 0 {
+                        assert_eq!(t8[j].to_bits(), t4[j].to_bits());
+                    }
                 }
             }
         }
@@ -650,12 +905,20 @@ mod tests {
 
     #[test]
     fn degenerate_inputs() {
-        let (bvh, order) = Bvh::build(&[]);
+        for width in widths() {
+            degenerate(width);
+        }
+    }
+
+    fn degenerate(width: Width) {
+        let (bvh, order) = Bvh::build_wide(&[], &[], width);
         assert_eq!(bvh.node_count(), 0);
         assert!(order.is_empty());
+        let rb = RayBoxes::new(Vec3::ZERO, vec3(0.0, 0.0, 1.0));
+        assert!(!bvh.any_hit(&rb, f32::INFINITY, |_, _| true));
         // Many identical boxes: must still build and cover all.
         let b = Bounds3::new(Vec3::ZERO, Vec3::splat(1.0));
-        let (bvh, order) = Bvh::build(&vec![b; 1000]);
+        let (bvh, order) = Bvh::build_wide(&vec![b; 1000], &[], width);
         assert_eq!(order.len(), 1000);
         let rb = RayBoxes::new(vec3(0.5, 0.5, -1.0), vec3(0.0, 0.0, 1.0));
         let mut t = f32::INFINITY;

@@ -8,7 +8,7 @@
 mod bvh;
 mod stack;
 
-pub use bvh::{Bvh, RayBoxes};
+pub use bvh::{Bvh, RayBoxes, Width};
 
 use crate::geometry::{Bounds3, Ray, Transform, Vec3};
 use crate::shapes::{
@@ -172,6 +172,9 @@ pub struct Geometry {
     bounds: Bounds3,
     /// float textures of alpha masks (a copy of the scene's table, when any mask exists)
     pub alpha_textures: Option<Box<crate::textures::Textures>>,
+    /// children per BVH traversal node for the sets built from now on (None: the widest
+    /// this processor traverses; benchmarks and tests set it to compare the widths)
+    pub node_width: Option<Width>,
 }
 
 /// A hit found by traversal: enough to build the full interaction afterwards.
@@ -209,7 +212,8 @@ impl PrimSet {
                 _ => false,
             })
             .collect();
-        let (bvh, order) = Bvh::build_with(&bounds, &packable);
+        let width = geometry.node_width.unwrap_or_else(Width::best);
+        let (bvh, order) = Bvh::build_wide(&bounds, &packable, width);
         let info: Vec<PrimInfo> = order.iter().map(|&i| prims[i as usize].0).collect();
         drop(prims);
         let mut bvh = bvh;
@@ -647,7 +651,7 @@ mod tests {
     use crate::sampling::{uniform_sample_sphere, Rng};
 
     /// A soup of random triangles (many packed four to a leaf) and a large floor.
-    fn soup() -> Geometry {
+    fn soup(width: Width) -> Geometry {
         let mut rng = Rng::new(5);
         let mut p = Vec::new();
         let mut indices = Vec::new();
@@ -667,7 +671,10 @@ mod tests {
         ]);
         indices.extend([base, base + 1, base + 2, base, base + 2, base + 3]);
         let n = indices.len() / 3;
-        let mut geo = Geometry::default();
+        let mut geo = Geometry {
+            node_width: Some(width),
+            ..Default::default()
+        };
         geo.meshes.push(TriangleMesh {
             p,
             indices,
@@ -689,7 +696,15 @@ mod tests {
 
     #[test]
     fn packets_are_used_and_hits_match_brute_force() {
-        let geo = soup();
+        // Both node widths (eight only where this processor has AVX).
+        for width in [Width::Four, Width::best()] {
+            let geo = soup(width);
+            assert_eq!(geo.top.bvh.width(), width);
+            hits_match_brute_force(&geo);
+        }
+    }
+
+    fn hits_match_brute_force(geo: &Geometry) {
         assert!(geo.top.tri4.len() > 300, "{} packets", geo.top.tri4.len());
         let mesh = &geo.meshes[0];
         let mut rng = Rng::new(17);

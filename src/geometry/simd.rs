@@ -120,6 +120,89 @@ arith!(Sub, sub, sub);
 arith!(Mul, mul, mul);
 arith!(Div, div, div);
 
+/// Eight f32 lanes in an AVX register, for the 8-wide BVH nodes.
+///
+/// AVX is not part of the x86_64 baseline, so every operation is a
+/// `#[target_feature(enable = "avx")]` function: code compiled with AVX calls them safely, and
+/// other code only behind a check of [`avx::available`]. Like [`F4`], each operation is the
+/// IEEE single-precision operation of each lane (`min`/`max` with the SSE operand rule).
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+pub(crate) mod avx {
+    use std::arch::x86_64::*;
+
+    /// True when this processor (and its operating system) runs AVX instructions.
+    pub fn available() -> bool {
+        std::is_x86_feature_detected!("avx")
+    }
+
+    /// Eight f32 lanes.
+    #[derive(Clone, Copy, Debug)]
+    pub struct F8(__m256);
+
+    impl F8 {
+        /// Loads eight lanes.
+        #[target_feature(enable = "avx")]
+        #[inline]
+        pub fn load(a: &[f32; 8]) -> F8 {
+            // SAFETY: an unaligned load of exactly the 32 bytes of the referenced array.
+            F8(unsafe { _mm256_loadu_ps(a.as_ptr()) })
+        }
+
+        /// The same value in every lane.
+        #[target_feature(enable = "avx")]
+        #[inline]
+        pub fn splat(v: f32) -> F8 {
+            F8(_mm256_set1_ps(v))
+        }
+
+        /// The lanes as an array.
+        #[target_feature(enable = "avx")]
+        #[inline]
+        pub fn to_array(self) -> [f32; 8] {
+            let mut out = [0.0f32; 8];
+            // SAFETY: an unaligned store of exactly the 32 bytes of `out`.
+            unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
+            out
+        }
+
+        /// `self - o` per lane.
+        #[target_feature(enable = "avx")]
+        #[inline]
+        pub fn sub(self, o: F8) -> F8 {
+            F8(_mm256_sub_ps(self.0, o.0))
+        }
+
+        /// `self * o` per lane.
+        #[target_feature(enable = "avx")]
+        #[inline]
+        pub fn mul(self, o: F8) -> F8 {
+            F8(_mm256_mul_ps(self.0, o.0))
+        }
+
+        /// `if self > o { self } else { o }` per lane.
+        #[target_feature(enable = "avx")]
+        #[inline]
+        pub fn max(self, o: F8) -> F8 {
+            F8(_mm256_max_ps(self.0, o.0))
+        }
+
+        /// `if self < o { self } else { o }` per lane.
+        #[target_feature(enable = "avx")]
+        #[inline]
+        pub fn min(self, o: F8) -> F8 {
+            F8(_mm256_min_ps(self.0, o.0))
+        }
+
+        /// Lane `j`'s `self <= o` (false for NaN) in bit `j`.
+        #[target_feature(enable = "avx")]
+        #[inline]
+        pub fn le_bits(self, o: F8) -> u32 {
+            _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(self.0, o.0)) as u32
+        }
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 mod imp {

@@ -390,6 +390,12 @@ pub fn tri4_intersect(o: Vec3, sh: &RayShear, t_max: f32, tri: &Tri4) -> Tri4Hit
     let mixed =
         (e0.lt(zero) | e1.lt(zero) | e2.lt(zero)) & (zero.lt(e0) | zero.lt(e1) | zero.lt(e2));
     let det = e0 + e1 + e2;
+    // Most packets a ray meets are missed on the edge signs alone: stop before the error
+    // bounds (the lanes skipped here are exactly lanes the full test misses).
+    let fallback = fallback.bits() & tri.lanes;
+    if fallback == 0 && tri.lanes & !(mixed | det.eq(zero)).bits() == 0 {
+        return Tri4Hits::NONE;
+    }
     let az = az * sz;
     let bz = bz * sz;
     let cz = cz * sz;
@@ -417,7 +423,6 @@ pub fn tri4_intersect(o: Vec3, sh: &RayShear, t_max: f32, tri: &Tri4) -> Tri4Hit
         * inv_det.abs();
     let near = t.le(delta_t);
     let miss = mixed | det.eq(zero) | neg_bad | pos_bad | near;
-    let fallback = fallback.bits() & tri.lanes;
     Tri4Hits {
         hit: (!miss).bits() & tri.lanes & !fallback,
         fallback,
@@ -450,6 +455,16 @@ pub struct Tri4Hits {
 }
 
 impl Tri4Hits {
+    /// No lane hit, none to re-test.
+    const NONE: Tri4Hits = Tri4Hits {
+        hit: 0,
+        fallback: 0,
+        t: [0.0; 4],
+        t_scaled: [0.0; 4],
+        det: [0.0; 4],
+        b: [[0.0; 4]; 3],
+    };
+
     /// Whether hit lane `j` is still within `t_max` (smaller than the one tested), decided as
     /// the scalar test decides it.
     #[inline(always)]
