@@ -498,7 +498,8 @@ impl Geometry {
         }
     }
 
-    fn occluded_set(&self, set: &PrimSet, ray: &Ray) -> bool {
+    /// [`Self::occluded`] without testing quadric `skip` ([`NONE`]: test everything).
+    fn occluded_set(&self, set: &PrimSet, ray: &Ray, skip: u32) -> bool {
         let rb = RayBoxes::new(ray.o, ray.d);
         let sh = RayShear::new(ray.d);
         set.bvh
@@ -522,13 +523,22 @@ impl Geometry {
                         false
                     });
                 }
-                (first..first + count).any(|i| self.occludes_prim(set, i, ray, &sh, t_max))
+                (first..first + count).any(|i| self.occludes_prim(set, i, ray, &sh, t_max, skip))
             })
     }
 
     /// Any-hit test of primitive `i` of `set` within (0, t_max).
     #[inline(always)]
-    fn occludes_prim(&self, set: &PrimSet, i: u32, ray: &Ray, sh: &RayShear, t_max: f32) -> bool {
+    #[allow(clippy::too_many_arguments)]
+    fn occludes_prim(
+        &self,
+        set: &PrimSet,
+        i: u32,
+        ray: &Ray,
+        sh: &RayShear,
+        t_max: f32,
+        skip: u32,
+    ) -> bool {
         match set.info[i as usize].shape {
             ShapeRef::Triangle { mesh, tri } => {
                 let m = &self.meshes[mesh as usize];
@@ -541,12 +551,14 @@ impl Geometry {
                     None => false,
                 }
             }
-            ShapeRef::Quadric(q) => self.quadrics[q as usize].intersect_t(ray).is_some(),
+            ShapeRef::Quadric(q) => {
+                q != skip && self.quadrics[q as usize].intersect_t(ray).is_some()
+            }
             ShapeRef::Curve(c) => self.curves[c as usize].intersect(ray).is_some(),
             ShapeRef::Instance(k) => {
                 let inst = &self.instances[k as usize];
                 let r = inst.to_instance(ray);
-                self.occluded_set(&self.object_sets[inst.set as usize], &r)
+                self.occluded_set(&self.object_sets[inst.set as usize], &r, NONE)
             }
         }
     }
@@ -554,7 +566,15 @@ impl Geometry {
     /// True when anything lies along the ray within (0, ray.t_max).
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        self.occluded_set(&self.top, ray)
+        self.occluded_set(&self.top, ray, NONE)
+    }
+
+    /// [`Self::occluded`] for a shadow ray that ends on quadric `q` of the top level, where
+    /// [`Quadric::cannot_shadow_samples_from`] holds for the ray's origin: `q` is not tested
+    /// (an exact shortcut; testing it costs a quadric intersection per shadow ray).
+    #[inline]
+    pub fn occluded_before_quadric(&self, ray: &Ray, q: u32) -> bool {
+        self.occluded_set(&self.top, ray, q)
     }
 
     /// The full surface interaction of a hit (material and light indices filled in).

@@ -4,7 +4,7 @@
 use crate::bsdf::{BsdfRef, ALL, SPECULAR};
 use crate::geometry::Vec3;
 use crate::lights::sampler::LightSampler;
-use crate::lights::{LiSample, Light};
+use crate::lights::{AreaShape, LiSample, Light};
 use crate::materials::tex_ctx;
 use crate::sampling::power_heuristic;
 use crate::scene::Scene;
@@ -64,11 +64,18 @@ pub fn sample_one_light(
 /// True when nothing blocks the segment from `si` to the light sample `ls`.
 #[inline]
 fn unoccluded(scene: &Scene, light: &Light, si: &SurfaceInteraction, ls: &LiSample) -> bool {
-    let shadow = match light {
-        Light::Area { .. } => si.spawn_ray_to_surface(ls.p, ls.p_error, ls.n),
-        _ => si.spawn_ray_to(ls.p),
+    let Light::Area { shape, .. } = light else {
+        return !scene.occluded(&si.spawn_ray_to(ls.p));
     };
-    !scene.occluded(&shadow)
+    let shadow = si.spawn_ray_to_surface(ls.p, ls.p_error, ls.n);
+    match *shape {
+        AreaShape::Quadric(q)
+            if scene.geometry.quadrics[q as usize].cannot_shadow_samples_from(si.p) =>
+        {
+            !scene.geometry.occluded_before_quadric(&shadow, q)
+        }
+        _ => !scene.occluded(&shadow),
+    }
 }
 
 /// Which strategies the path tracer's direct lighting combines: both with multiple importance

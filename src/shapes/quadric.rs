@@ -483,6 +483,23 @@ impl Quadric {
         }
     }
 
+    /// True when no shadow ray from `p` to a point that [`Self::sample_from`] gives for `p`
+    /// can meet this shape before that point, so shadow rays may skip testing it: a disk
+    /// (a line meets its plane once), and a full sphere seen from outside (the sample is the
+    /// nearest root along its direction) or from inside (a convex shape is left once). Not
+    /// in the thin shell just outside a sphere where `sample_from` samples the whole area.
+    pub fn cannot_shadow_samples_from(&self, p: Vec3) -> bool {
+        match (self.kind, self.world_sphere) {
+            (QuadricKind::Disk { .. }, _) => true,
+            (QuadricKind::Sphere { .. }, Some((center, radius))) => {
+                let d2 = p.distance_squared(center);
+                let r2 = radius * radius;
+                d2 > r2 * 1.0001 || d2 < r2 * 0.9999
+            }
+            _ => false,
+        }
+    }
+
     /// Closest hit parameter t in (0, ray.t_max), if any.
     #[inline]
     pub fn intersect_t(&self, ray: &Ray) -> Option<f32> {
@@ -1063,5 +1080,53 @@ mod tests {
             assert!(mean.length() < 0.03, "{mean:?}");
             assert!((zz - 1.0 / 3.0).abs() < 0.01, "{zz}");
         }
+    }
+
+    #[test]
+    fn shapes_that_cannot_shadow_their_own_samples() {
+        let c = vec3(150.0, 120.0, 20.0);
+        let t = Transform::translate(c)
+            * Transform::rotate(40.0, [1.0, 1.0, 0.0]).unwrap()
+            * Transform::scale(3.0, 3.0, 3.0).unwrap();
+        let sphere = Quadric::new(QuadricKind::sphere(1.0, -1.0, 1.0, 360.0), t, false, NONE);
+        let disk = Quadric::new(QuadricKind::disk(0.0, 1.0, 0.0, 360.0), t, false, NONE);
+        let cylinder = Quadric::new(QuadricKind::cylinder(1.0, -1.0, 1.0, 360.0), t, false, NONE);
+        let mut rng = crate::sampling::Rng::new(5);
+        // Self-shadowed samples: the shortcut must never skip one (up to rounding at grazing
+        // angles), and the cylinder shows that they exist where it is not taken.
+        let shadowed = |q: &Quadric, rng: &mut crate::sampling::Rng, scale: f32| {
+            let (mut skipped, mut hit, mut tested) = (0, 0, 0);
+            for _ in 0..20000 {
+                let dir = crate::sampling::uniform_sample_sphere(rng.uniform2());
+                let p = c + dir * (scale * (0.05 + 2.0 * rng.uniform()));
+                let Some(smp) = q.sample_from(p, rng.uniform2()) else {
+                    continue;
+                };
+                tested += 1;
+                let ray = Ray::new(p, smp.p - p, 1.0 - 1e-3);
+                let blocked = q.intersect_t(&ray).is_some();
+                if q.cannot_shadow_samples_from(p) {
+                    skipped += 1;
+                    hit += usize::from(blocked);
+                } else if blocked {
+                    hit += 1_000_000;
+                }
+            }
+            (skipped, hit, tested)
+        };
+        let (skipped, hit, tested) = shadowed(&sphere, &mut rng, 3.0);
+        assert!(
+            skipped > tested * 9 / 10 && hit <= tested / 1000,
+            "{skipped} {hit}"
+        );
+        let (skipped, hit, tested) = shadowed(&disk, &mut rng, 3.0);
+        assert!(skipped == tested && hit <= tested / 1000, "{skipped} {hit}");
+        let (skipped, hit, _) = shadowed(&cylinder, &mut rng, 3.0);
+        assert!(skipped == 0 && hit >= 1_000_000, "{skipped} {hit}");
+        // Just outside the sphere the whole area is sampled: no shortcut there.
+        let p = c + vec3(3.0 * 1.00001, 0.0, 0.0);
+        assert!(!sphere.cannot_shadow_samples_from(p));
+        assert!(sphere.cannot_shadow_samples_from(c + vec3(4.0, 0.0, 0.0)));
+        assert!(sphere.cannot_shadow_samples_from(c + vec3(1.0, 0.0, 0.0)));
     }
 }
