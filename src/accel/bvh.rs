@@ -327,24 +327,43 @@ where
     loop {
         let node = &nodes[cur];
         let (t, mask) = rb.hit_wide(node, *t_max);
+        // One hit child (or none): no ordering needed.
+        if mask & mask.wrapping_sub(1) == 0 {
+            if mask != 0 {
+                let j = mask.trailing_zeros() as usize;
+                if node.count[j] == 0 {
+                    cur = node.child[j] as usize;
+                    continue;
+                }
+                if test(node.child[j], node.count[j], t_max) {
+                    hit = true;
+                }
+            }
+            match pop_within(&mut stack, *t_max) {
+                Some(c) => cur = c,
+                None => return hit,
+            }
+            continue;
+        }
         // Hit children in ascending entry distance.
-        let mut ord = [0usize; W];
+        let mut ord = [0u8; W];
         let mut n = 0;
         let mut m = mask;
         while m != 0 {
             let j = m.trailing_zeros() as usize;
             m &= m - 1;
             let mut k = n;
-            while k > 0 && t[ord[k - 1]] > t[j] {
+            while k > 0 && t[ord[k - 1] as usize] > t[j] {
                 ord[k] = ord[k - 1];
                 k -= 1;
             }
-            ord[k] = j;
+            ord[k] = j as u8;
             n += 1;
         }
-        let mut inner = [0usize; W];
+        let mut inner = [0u8; W];
         let mut ni = 0;
         for &j in &ord[..n] {
+            let j = j as usize;
             if t[j] > *t_max {
                 continue;
             }
@@ -353,28 +372,35 @@ where
                     hit = true;
                 }
             } else {
-                inner[ni] = j;
+                inner[ni] = j as u8;
                 ni += 1;
             }
         }
         if ni == 0 {
-            loop {
-                let Some((c, tc)) = stack.pop() else {
-                    return hit;
-                };
-                if tc <= *t_max {
-                    cur = c as usize;
-                    break;
-                }
+            match pop_within(&mut stack, *t_max) {
+                Some(c) => cur = c,
+                None => return hit,
             }
         } else {
             // Push the farther ones (farthest first), descend into the nearest.
             for &j in inner[1..ni].iter().rev() {
-                stack.push((node.child[j], t[j]));
+                stack.push((node.child[j as usize], t[j as usize]));
             }
-            cur = node.child[inner[0]] as usize;
+            cur = node.child[inner[0] as usize] as usize;
         }
     }
+}
+
+/// Pops pushed nodes until one whose entry distance is within `t_max` (closer hits found
+/// since it was pushed make the others pointless).
+#[inline(always)]
+fn pop_within<const S: usize>(stack: &mut Stack<(u32, f32), S>, t_max: f32) -> Option<usize> {
+    while let Some((c, tc)) = stack.pop() {
+        if tc <= t_max {
+            return Some(c as usize);
+        }
+    }
+    None
 }
 
 /// Any-hit walk of `W`-wide nodes (see [`Bvh::any_hit_leaves`]).
