@@ -189,12 +189,15 @@ fn bench_mesh(name: &str, mesh: TriangleMesh, n_rays: usize) {
         _ => &[Width::Four, Width::Eight],
     };
     let mut best = (0.0, 0.0, 0, 0);
+    // The same rays for every width (and Embree): the box is that of the triangles.
+    let mut ray_sets = None;
     for &width in widths {
         let (geo, build) = build(&mesh, width);
-        let (rays, shadow) = incoherent_rays(geo.bounds(), n_rays);
+        let (rays, shadow) =
+            &*ray_sets.get_or_insert_with(|| incoherent_rays(geo.bounds(), n_rays));
         // One thread: the figure of merit of the intersection code itself.
-        let (closest, hits) = rate(&rays, |r| geo.intersect(r).is_some());
-        let (any, occl) = rate(&shadow, |r| geo.occluded(r));
+        let (closest, hits) = rate(rays, |r| geo.intersect(r).is_some());
+        let (any, occl) = rate(shadow, |r| geo.occluded(r));
         if width == widths[0] {
             println!(
                 "{name}: {n_tris} triangles, {} BVH nodes",
@@ -221,7 +224,7 @@ fn bench_mesh(name: &str, mesh: TriangleMesh, n_rays: usize) {
             mesh.p.iter().map(|v| [v.x, v.y, v.z]).collect(),
             mesh.indices.clone(),
         );
-        let (rays, shadow) = incoherent_rays(build(&mesh, Width::Four).0.bounds(), n_rays);
+        let (rays, shadow) = ray_sets.expect("built for at least one width");
         let t = Instant::now();
         let e = embree::Scene::new(&ep, &ei, rayon::current_num_threads());
         let ebuild = t.elapsed();

@@ -493,8 +493,7 @@ impl Quadric {
             (QuadricKind::Disk { .. }, _) => true,
             (QuadricKind::Sphere { .. }, Some((center, radius))) => {
                 let d2 = p.distance_squared(center);
-                let r2 = radius * radius;
-                d2 > r2 * 1.0001 || d2 < r2 * 0.9999
+                samples_by_cone(d2, radius) || d2 < radius * radius * 0.9999
             }
             _ => false,
         }
@@ -865,7 +864,7 @@ impl Quadric {
     pub fn sample_from(&self, ref_p: Vec3, u: [f32; 2]) -> Option<ShapeSample> {
         if let Some((center, radius)) = self.world_sphere {
             let dc2 = ref_p.distance_squared(center);
-            if dc2 > radius * radius * 1.0001 {
+            if samples_by_cone(dc2, radius) {
                 let dc = dc2.sqrt();
                 let wc = (center - ref_p) / dc;
                 let frame = crate::geometry::Frame::from_z(wc);
@@ -932,7 +931,7 @@ impl Quadric {
     pub fn pdf_from(&self, ref_p: Vec3, si: &SurfaceInteraction) -> f32 {
         if let Some((center, radius)) = self.world_sphere {
             let dc2 = ref_p.distance_squared(center);
-            if dc2 > radius * radius * 1.0001 {
+            if samples_by_cone(dc2, radius) {
                 let sin2_max = (radius * radius / dc2).min(1.0);
                 let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
                 return uniform_cone_pdf(cos_max);
@@ -946,6 +945,14 @@ impl Quadric {
         }
         self.pdf_area(si) * d2 / cos
     }
+}
+
+/// True when a full sphere is sampled, from a point at squared distance `dc2` from its
+/// centre, by the cone of directions it subtends (pbrt-v3's choice, with a margin so that
+/// points on the surface count as inside); nearer points sample its whole area.
+#[inline]
+fn samples_by_cone(dc2: f32, radius: f32) -> bool {
+    dc2 > radius * radius * 1.0001
 }
 
 #[cfg(test)]
