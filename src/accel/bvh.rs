@@ -181,13 +181,97 @@ fn widen<const W: usize>(nodes: &[Node]) -> Vec<WideNode<W>> {
     wide
 }
 
+/// A box in four SSE lanes (the fourth is 0 and unused), so that the builder's unions are two
+/// `minps`/`maxps` instead of six scalar `f32::min`/`max` (whose NaN rule costs a compare and
+/// a blend each): building coffee's 235k triangles took 1.8 G instructions with `Bounds3`.
+#[derive(Clone, Copy)]
+struct Box4 {
+    lo: F4,
+    hi: F4,
+}
+
+impl Box4 {
+    #[inline(always)]
+    fn empty() -> Box4 {
+        Box4 {
+            lo: F4::load(&[f32::INFINITY, f32::INFINITY, f32::INFINITY, 0.0]),
+            hi: F4::load(&[f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, 0.0]),
+        }
+    }
+
+    fn from_bounds(b: &Bounds3) -> Box4 {
+        Box4 {
+            lo: F4::load(&[b.min.x, b.min.y, b.min.z, 0.0]),
+            hi: F4::load(&[b.max.x, b.max.y, b.max.z, 0.0]),
+        }
+    }
+
+    /// Union with `o`: `min(o, self)` per lane, which keeps `self`'s lane where `o`'s is NaN,
+    /// as `f32::min` does.
+    #[inline(always)]
+    fn union(self, o: Box4) -> Box4 {
+        Box4 {
+            lo: o.lo.min(self.lo),
+            hi: o.hi.max(self.hi),
+        }
+    }
+
+    /// Union with the point `p` (its fourth lane is ignored).
+    #[inline(always)]
+    fn union_point(self, p: F4) -> Box4 {
+        Box4 {
+            lo: p.min(self.lo),
+            hi: p.max(self.hi),
+        }
+    }
+
+    fn to_bounds(self) -> Bounds3 {
+        let (l, h) = (self.lo.to_array(), self.hi.to_array());
+        Bounds3 {
+            min: Vec3::new(l[0], l[1], l[2]),
+            max: Vec3::new(h[0], h[1], h[2]),
+        }
+    }
+}
+
+/// One primitive while building: its box and its centroid, whose fourth lane carries the
+/// primitive's index (as bits) and whether it is packable (the top bit).
 #[derive(Clone, Copy)]
 struct PrimRef {
-    bounds: Bounds3,
-    centroid: Vec3,
-    index: u32,
-    /// tested four at a time when a leaf holds only such primitives (plain triangles)
-    packable: bool,
+    b: Box4,
+    centroid: F4,
+}
+
+const PACKABLE_BIT: u32 = 1 << 31;
+
+impl PrimRef {
+    fn new(b: &Bounds3, index: usize, packable: bool) -> PrimRef {
+        let c = b.centroid();
+        let tag = index as u32 | if packable { PACKABLE_BIT } else { 0 };
+        PrimRef {
+            b: Box4::from_bounds(b),
+            centroid: F4::load(&[c.x, c.y, c.z, f32::from_bits(tag)]),
+        }
+    }
+
+    #[inline(always)]
+    fn tag(&self) -> u32 {
+        self.centroid.to_array()[3].to_bits()
+    }
+
+    fn index(&self) -> u32 {
+        self.tag() & !PACKABLE_BIT
+    }
+
+    #[inline(always)]
+    fn packable(&self) -> bool {
+        self.tag() & PACKABLE_BIT != 0
+    }
+
+    #[inline(always)]
+    fn centroid(&self, axis: usize) -> f32 {
+        self.centroid.to_array()[axis]
+    }
 }
 
 /// Per-ray constants of the slab test.
@@ -486,18 +570,13 @@ impl Bvh {
         let mut refs: Vec<PrimRef> = bounds
             .iter()
             .enumerate()
-            .map(|(i, b)| PrimRef {
-                bounds: *b,
-                centroid: b.centroid(),
-                index: i as u32,
-                packable: packable.get(i).copied().unwrap_or(false),
-            })
+            .map(|(i, b)| PrimRef::new(b, i, packable.get(i).copied().unwrap_or(false)))
             .collect();
         if refs.is_empty() {
             return (Bvh::default(), Vec::new());
         }
         let nodes = build_recursive(&mut refs, 0, 0);
-        let order = refs.iter().map(|r| r.index).collect();
+        let order = refs.iter().map(PrimRef::index).collect();
         let wide = match (width, Width::best()) {
             (Width::Eight, Width::Eight) => WideNodes::Eight(widen(&nodes)),
             _ => WideNodes::Four(widen(&nodes)),
@@ -647,42 +726,63 @@ fn leaf(bounds: Bounds3, first: usize, count: usize) -> Node {
     }
 }
 
-/// The best binned-SAH split of `refs` along `axis` of the centroid bounds `cb`: its cost
-/// (count times area summed over the two sides) and the last bin of the left side, or None
-/// when the centroids do not spread along the axis or every split leaves a side empty.
-fn sah_split(refs: &[PrimRef], cb: &Bounds3, axis: usize) -> Option<(f32, usize)> {
-    let extent = cb.max[axis] - cb.min[axis];
-    if extent <= 0.0 || !extent.is_finite() {
-        return None;
+/// The binned-SAH splits of `refs` along the three axes of the centroid bounds `cb`, binned in
+/// one pass over the primitives. Each axis gets its cost (count times area summed over the
+/// two sides) and the last bin of the left side, or None when the centroids do not spread
+/// along it or every split leaves a side empty.
+fn sah_splits(refs: &[PrimRef], cb: &Bounds3) -> [Option<(f32, usize)>; 3] {
+    let extent = cb.diagonal().to_array();
+    let valid = extent.map(|e| e > 0.0 && e.is_finite());
+    if !valid.iter().any(|&v| v) {
+        return [None; 3];
     }
-    let mut bin_count = [0usize; N_BINS];
-    let mut bin_bounds = [Bounds3::EMPTY; N_BINS];
-    let scale = N_BINS as f32 / extent;
+    // An axis without extent gets bins it does not use (its scale may be infinite).
+    let scale = extent.map(|e| N_BINS as f32 / e);
+    let scale = F4::load(&[scale[0], scale[1], scale[2], 0.0]);
+    let min = F4::load(&[cb.min.x, cb.min.y, cb.min.z, 0.0]);
+    let mut count = [[0u32; N_BINS]; 3];
+    let mut boxes = [[Box4::empty(); N_BINS]; 3];
     for r in refs {
-        let b = (((r.centroid[axis] - cb.min[axis]) * scale) as usize).min(N_BINS - 1);
-        bin_count[b] += 1;
-        bin_bounds[b] = bin_bounds[b].union(r.bounds);
+        // In [0, N_BINS] on the axes that are used, as the partition's `as usize` gives.
+        let t = ((r.centroid - min) * scale).trunc_i32();
+        for a in 0..3 {
+            let b = (t[a] as u32 as usize).min(N_BINS - 1);
+            count[a][b] += 1;
+            boxes[a][b] = boxes[a][b].union(r.b);
+        }
     }
+    std::array::from_fn(|a| {
+        if valid[a] {
+            best_bin_split(&count[a], &boxes[a])
+        } else {
+            None
+        }
+    })
+}
+
+/// The cheapest split of one axis's bins (see [`sah_splits`]).
+fn best_bin_split(bin_count: &[u32; N_BINS], bin_boxes: &[Box4; N_BINS]) -> Option<(f32, usize)> {
     let mut right_area = [0.0f32; N_BINS];
-    let mut right_count = [0usize; N_BINS];
-    let mut acc = Bounds3::EMPTY;
+    let mut right_count = [0u32; N_BINS];
+    let mut acc = Box4::empty();
     let mut cnt = 0;
     for i in (1..N_BINS).rev() {
-        acc = acc.union(bin_bounds[i]);
+        acc = acc.union(bin_boxes[i]);
         cnt += bin_count[i];
-        right_area[i] = acc.surface_area();
+        right_area[i] = acc.to_bounds().surface_area();
         right_count[i] = cnt;
     }
     let mut best: Option<(f32, usize)> = None;
-    let mut acc = Bounds3::EMPTY;
+    let mut acc = Box4::empty();
     let mut cnt = 0;
     for i in 0..N_BINS - 1 {
-        acc = acc.union(bin_bounds[i]);
+        acc = acc.union(bin_boxes[i]);
         cnt += bin_count[i];
         if cnt == 0 || right_count[i + 1] == 0 {
             continue;
         }
-        let cost = cnt as f32 * acc.surface_area() + right_count[i + 1] as f32 * right_area[i + 1];
+        let cost = cnt as f32 * acc.to_bounds().surface_area()
+            + right_count[i + 1] as f32 * right_area[i + 1];
         if best.is_none_or(|(b, _)| cost < b) {
             best = Some((cost, i));
         }
@@ -702,14 +802,15 @@ fn build_recursive(refs: &mut [PrimRef], first: usize, depth: usize) -> Vec<Node
 /// into vectors of their own; small ones write straight into `out`.
 fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<Node>) {
     let n = refs.len();
-    let mut bounds = Bounds3::EMPTY;
-    let mut cb = Bounds3::EMPTY;
+    let mut b4 = Box4::empty();
+    let mut cb4 = Box4::empty();
     let mut packable = 0;
     for r in refs.iter() {
-        bounds = bounds.union(r.bounds);
-        cb = cb.union_point(r.centroid);
-        packable += usize::from(r.packable);
+        b4 = b4.union(r.b);
+        cb4 = cb4.union_point(r.centroid);
+        packable += usize::from(r.packable());
     }
+    let (bounds, cb) = (b4.to_bounds(), cb4.to_bounds());
     if n == 1 {
         out.push(leaf(bounds, first, 1));
         return;
@@ -718,8 +819,8 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
     let mut best = f32::INFINITY;
     let mut best_split = 0;
     let mut axis = cb.max_extent();
-    for a in 0..3 {
-        if let Some((cost, split)) = sah_split(refs, &cb, a) {
+    for (a, s) in sah_splits(refs, &cb).into_iter().enumerate() {
+        if let Some((cost, split)) = s {
             if cost < best {
                 best = cost;
                 best_split = split;
@@ -758,7 +859,7 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
             let mut i = 0;
             let mut j = n;
             while i < j {
-                if bin_of(refs[i].centroid[axis]) <= best_split {
+                if bin_of(refs[i].centroid(axis)) <= best_split {
                     i += 1;
                 } else {
                     j -= 1;
@@ -775,8 +876,8 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
     if median {
         // Median split (fallback): order by centroid so the halves are spatially coherent.
         refs.select_nth_unstable_by(mid, |a, b| {
-            a.centroid[axis]
-                .partial_cmp(&b.centroid[axis])
+            a.centroid(axis)
+                .partial_cmp(&b.centroid(axis))
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
     }

@@ -46,6 +46,13 @@ impl F4 {
         F4(imp::min(self.0, o.0))
     }
 
+    /// Each lane truncated toward zero to an `i32`; a lane that is NaN or out of `i32`'s range
+    /// gives an unspecified value (`i32::MIN` on x86_64).
+    #[inline(always)]
+    pub fn trunc_i32(self) -> [i32; 4] {
+        imp::trunc_i32(self.0)
+    }
+
     /// Absolute value per lane (clears the sign bit).
     #[inline(always)]
     pub fn abs(self) -> F4 {
@@ -208,7 +215,8 @@ pub(crate) mod avx {
 mod imp {
     // SAFETY (for every `unsafe` block below): the intrinsics need SSE or SSE2, which every
     // x86_64 processor has and the x86_64 targets enable; the only memory accesses are
-    // unaligned loads and stores of exactly 16 bytes through references to `[f32; 4]`.
+    // unaligned loads and stores of exactly 16 bytes through references to `[f32; 4]` (and one
+    // `[i32; 4]`).
     use std::arch::x86_64::*;
 
     pub type V = __m128;
@@ -283,6 +291,12 @@ mod imp {
     #[inline(always)]
     pub fn movemask(a: V) -> u32 {
         unsafe { _mm_movemask_ps(a) as u32 }
+    }
+    #[inline(always)]
+    pub fn trunc_i32(a: V) -> [i32; 4] {
+        let mut out = [0i32; 4];
+        unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), _mm_cvttps_epi32(a)) };
+        out
     }
 }
 
@@ -374,6 +388,10 @@ mod imp {
         }
         m
     }
+    #[inline(always)]
+    pub fn trunc_i32(a: V) -> [i32; 4] {
+        a.map(|x| x as i32)
+    }
 }
 
 #[cfg(test)]
@@ -435,5 +453,19 @@ mod tests {
             );
         }
         assert_eq!(F4::splat(3.0).to_array(), [3.0; 4]);
+    }
+
+    #[test]
+    fn truncation_to_integers_matches_as_in_range() {
+        let mut rng = crate::sampling::Rng::new(4);
+        for _ in 0..500 {
+            let a: [f32; 4] = std::array::from_fn(|_| (rng.uniform() - 0.3) * 40.0);
+            let want = a.map(|x| x as i32);
+            assert_eq!(F4::load(&a).trunc_i32(), want, "{a:?}");
+        }
+        assert_eq!(
+            F4::load(&[-0.0, 0.999, 16.0, -1.5]).trunc_i32(),
+            [0, 0, 16, -1]
+        );
     }
 }
