@@ -766,7 +766,15 @@ fn best_bin_split(bin_count: &[u32; N_BINS], bin_boxes: &[Box4; N_BINS]) -> Opti
     let mut right_count = [0u32; N_BINS];
     let mut acc = Box4::empty();
     let mut cnt = 0;
+    // An empty bin changes neither box nor count, so its area is its neighbour's, and a
+    // split after it costs exactly what the split before it costs (which `<` keeps): small
+    // nodes, whose bins are mostly empty, skip those areas.
     for i in (1..N_BINS).rev() {
+        if bin_count[i] == 0 && i + 1 < N_BINS {
+            right_area[i] = right_area[i + 1];
+            right_count[i] = cnt;
+            continue;
+        }
         acc = acc.union(bin_boxes[i]);
         cnt += bin_count[i];
         right_area[i] = acc.to_bounds().surface_area();
@@ -776,9 +784,12 @@ fn best_bin_split(bin_count: &[u32; N_BINS], bin_boxes: &[Box4; N_BINS]) -> Opti
     let mut acc = Box4::empty();
     let mut cnt = 0;
     for i in 0..N_BINS - 1 {
+        if bin_count[i] == 0 {
+            continue;
+        }
         acc = acc.union(bin_boxes[i]);
         cnt += bin_count[i];
-        if cnt == 0 || right_count[i + 1] == 0 {
+        if right_count[i + 1] == 0 {
             continue;
         }
         let cost = cnt as f32 * acc.to_bounds().surface_area()

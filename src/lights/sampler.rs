@@ -54,15 +54,40 @@ fn sin_from_cos(c: f32) -> f32 {
     (1.0 - c * c).max(0.0).sqrt()
 }
 
-impl LightBounds {
-    /// A conservative estimate of how much these lights can light a point `p` with surface
-    /// normal `n` (zero `n`: a point that receives from every direction). Zero only where
-    /// no light inside the bounds can reach `p`.
+/// [`LightBounds`] in the form [`LightBounds::importance`] evaluates (box centre and squared
+/// half diagonal, sin θo), computed once per light BVH node instead of at every visit.
+#[derive(Clone, Copy, Debug)]
+struct Importance {
+    centre: Vec3,
+    half_diag2: f32,
+    w: Vec3,
+    phi: f32,
+    cos_theta_o: f32,
+    sin_theta_o: f32,
+    cos_theta_e: f32,
+    two_sided: bool,
+}
+
+impl Importance {
+    fn new(b: &LightBounds) -> Importance {
+        Importance {
+            centre: (b.bounds.min + b.bounds.max) * 0.5,
+            half_diag2: b.bounds.diagonal().length_squared() * 0.25,
+            w: b.w,
+            phi: b.phi,
+            cos_theta_o: b.cos_theta_o,
+            sin_theta_o: sin_from_cos(b.cos_theta_o),
+            cos_theta_e: b.cos_theta_e,
+            two_sided: b.two_sided,
+        }
+    }
+
+    /// See [`LightBounds::importance`].
     #[inline]
-    pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
-        let pc = (self.bounds.min + self.bounds.max) * 0.5;
+    fn at(&self, p: Vec3, n: Vec3) -> f32 {
+        let pc = self.centre;
         let d2 = p.distance_squared(pc);
-        let half_diag2 = self.bounds.diagonal().length_squared() * 0.25;
+        let half_diag2 = self.half_diag2;
         let d2c = d2.max(half_diag2).max(1e-20);
         // The angle θu that the bounds' enclosing sphere subtends from p (everything when
         // p lies inside it).
@@ -84,7 +109,7 @@ impl LightBounds {
         }
         let sin_w = sin_from_cos(cos_w);
         // θ' = max(0, θw − θo − θu); when θo + θu ≥ π every direction is possible.
-        let sin_o = sin_from_cos(self.cos_theta_o);
+        let sin_o = self.sin_theta_o;
         let cos_p = if self.cos_theta_o <= -cos_u {
             1.0
         } else {
@@ -109,6 +134,16 @@ impl LightBounds {
         } else {
             0.0
         }
+    }
+}
+
+impl LightBounds {
+    /// A conservative estimate of how much these lights can light a point `p` with surface
+    /// normal `n` (zero `n`: a point that receives from every direction). Zero only where
+    /// no light inside the bounds can reach `p`.
+    #[inline]
+    pub fn importance(&self, p: Vec3, n: Vec3) -> f32 {
+        Importance::new(self).at(p, n)
     }
 
     /// The bounds of two sets of lights together.
@@ -166,7 +201,7 @@ fn union_cones(a: (Vec3, f32, f32), b: (Vec3, f32, f32)) -> (Vec3, f32, f32) {
 /// One node of the light BVH: its bounds and either two children or one light.
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    lb: LightBounds,
+    lb: Importance,
     /// leaf: the light index; interior: the second child (the first follows the node)
     index: u32,
     leaf: bool,
@@ -222,7 +257,7 @@ impl LightBvh {
         if items.len() == 1 {
             let (light, lb) = items[0];
             self.nodes.push(Node {
-                lb,
+                lb: Importance::new(&lb),
                 index: light,
                 leaf: true,
             });
@@ -233,7 +268,7 @@ impl LightBvh {
             .iter()
             .fold(items[0].1, |acc, (_, b)| acc.union(b));
         self.nodes.push(Node {
-            lb,
+            lb: Importance::new(&lb),
             index: 0,
             leaf: false,
         });
@@ -272,8 +307,8 @@ impl LightBvh {
                 return Some((node.index as usize, pmf));
             }
             let (c0, c1) = (at + 1, node.index as usize);
-            let i0 = self.nodes[c0].lb.importance(p, n);
-            let i1 = self.nodes[c1].lb.importance(p, n);
+            let i0 = self.nodes[c0].lb.at(p, n);
+            let i1 = self.nodes[c1].lb.at(p, n);
             if i0 == 0.0 && i1 == 0.0 {
                 return None;
             }
@@ -306,8 +341,8 @@ impl LightBvh {
         for k in 0..depth as usize {
             let node = &self.nodes[at];
             let (c0, c1) = (at + 1, node.index as usize);
-            let i0 = self.nodes[c0].lb.importance(p, n);
-            let i1 = self.nodes[c1].lb.importance(p, n);
+            let i0 = self.nodes[c0].lb.at(p, n);
+            let i1 = self.nodes[c1].lb.at(p, n);
             if i0 == 0.0 && i1 == 0.0 {
                 return 0.0;
             }
