@@ -399,10 +399,11 @@ pub struct HaltonSampler {
     base_exponents: [u32; 2],
     /// `2^j` and `3^k`.
     base_scales: [u64; 2],
-    /// Inverse of `3^k` modulo `2^j`, and of `2^j` modulo `3^k`.
-    mult_inverse: [u64; 2],
     /// `2^j · 3^k`.
     stride: u64,
+    /// The two terms of the pixel offset's Chinese remainder sum, reduced modulo `stride`:
+    /// for every `x < 2^j` then every `y < 3^k` (see [`Self::pixel_offset`]).
+    offset_terms: Arc<[u64]>,
     state: SampleState,
     /// Pixel whose first global index is cached in `pixel_offset`.
     offset_pixel: Option<[i32; 2]>,
@@ -424,17 +425,29 @@ impl HaltonSampler {
                 base_exponents[i] += 1;
             }
         }
+        // The inverses of `3^k` modulo `2^j` and of `2^j` modulo `3^k`.
         let mult_inverse = [
             multiplicative_inverse(base_scales[1], base_scales[0]),
             multiplicative_inverse(base_scales[0], base_scales[1]),
         ];
+        let [s2, s3] = base_scales;
+        let stride = s2 * s3;
+        // CRT: g ≡ r2 (mod 2^j), g ≡ r3 (mod 3^k). All factors are below 2^8.
+        let offset_terms =
+            (0..s2)
+                .map(|x| inverse_radical_inverse(2, x, base_exponents[0]) * s3 * mult_inverse[0])
+                .chain((0..s3).map(|y| {
+                    inverse_radical_inverse(3, y, base_exponents[1]) * s2 * mult_inverse[1]
+                }))
+                .map(|t| t % stride)
+                .collect();
         Self {
             spp: spp.max(1),
             permutations: Arc::new(DigitPermutations::new(seed)),
             base_exponents,
             base_scales,
-            mult_inverse,
-            stride: base_scales[0] * base_scales[1],
+            stride,
+            offset_terms,
             state: SampleState::default(),
             offset_pixel: None,
             pixel_offset: 0,
@@ -447,15 +460,19 @@ impl HaltonSampler {
         self.spp
     }
 
-    /// First global index owned by `pixel`.
+    /// First global index owned by `pixel`: the solution modulo `2^j · 3^k` of g ≡ r2 (mod 2^j),
+    /// g ≡ r3 (mod 3^k), where r2 and r3 are the inverse radical inverses of the pixel
+    /// coordinates (modulo the scales), as the sum of the two tabulated Chinese remainder terms.
     fn pixel_offset(&self, pixel: [i32; 2]) -> u64 {
         let [s2, s3] = self.base_scales;
-        let x = i64::from(pixel[0]).rem_euclid(s2 as i64) as u64;
-        let y = i64::from(pixel[1]).rem_euclid(s3 as i64) as u64;
-        let r2 = inverse_radical_inverse(2, x, self.base_exponents[0]);
-        let r3 = inverse_radical_inverse(3, y, self.base_exponents[1]);
-        // CRT: g ≡ r2 (mod 2^j), g ≡ r3 (mod 3^k). All factors are below 2^8.
-        (r2 * s3 * self.mult_inverse[0] + r3 * s2 * self.mult_inverse[1]) % self.stride
+        let x = i64::from(pixel[0]).rem_euclid(s2 as i64) as usize;
+        let y = i64::from(pixel[1]).rem_euclid(s3 as i64) as usize;
+        let sum = self.offset_terms[x] + self.offset_terms[s2 as usize + y];
+        if sum >= self.stride {
+            sum - self.stride
+        } else {
+            sum
+        }
     }
 
     /// Global Halton index of sample `index` of `pixel` (wrapping modulo `2^64` for indices
