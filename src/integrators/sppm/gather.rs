@@ -120,10 +120,23 @@ impl PhotonBins {
     /// [`Self::bucket`] for a cell's hash.
     #[inline(always)]
     pub fn bucket_of_hash(&self, hash: u64) -> &[PhotonHit] {
-        let b = bucket_of(hash, self.shift);
-        if self.occupied[b / 64] & (1 << (b % 64)) == 0 {
-            return &[];
+        match self.occupied_bucket(hash) {
+            Some(b) => self.bucket_at(b),
+            None => &[],
         }
+    }
+
+    /// The bucket of a cell's hash if it holds a hit.
+    #[inline(always)]
+    fn occupied_bucket(&self, hash: u64) -> Option<usize> {
+        let b = bucket_of(hash, self.shift);
+        let word = self.occupied.get(b / 64).copied().unwrap_or(0);
+        (word >> (b % 64) & 1 != 0).then_some(b)
+    }
+
+    /// The hits of bucket `b`.
+    #[inline(always)]
+    fn bucket_at(&self, b: usize) -> &[PhotonHit] {
         &self.hits[self.offsets[b] as usize..self.offsets[b + 1] as usize]
     }
 }
@@ -187,6 +200,11 @@ pub fn lambertian_only(lobes: &[Lobe]) -> Option<Rgb> {
 
 /// Gather this batch's photons for one visible point: returns (Σ β·f, count) and adds to
 /// `stats.checks`, `stats.deposits` and `stats.cells`.
+///
+/// Most of the cells a box covers hold no photon (a few thousand photon hits against hundreds
+/// of thousands of visible points), so the walk over them is a tight loop over occupancy bits,
+/// and what only a deposit needs (the BSDF, the Lambertian shortcut) is set up at the first
+/// occupied cell.
 #[inline]
 pub fn gather(
     shape: &GridShape,
@@ -196,61 +214,105 @@ pub fn gather(
     radius: f32,
     stats: &mut PhotonStats,
 ) -> (Rgb, u32) {
-    let r2 = radius * radius;
     let (lo, hi) = shape.cell_range(vp.p, radius);
     stats.cells += (0..3).map(|i| (hi[i] - lo[i] + 1) as u64).product::<u64>();
-    let mut phi = Rgb::BLACK;
-    let mut m = 0u32;
-    let ng = vp.geo.ng;
-    let wo_ng = vp.wo.dot(ng);
-    let wo_local_z = vp.wo.dot(vp.geo.frame.z);
-    let diffuse = lambertian_only(lobes);
-    let bsdf = BsdfRef {
-        geo: &vp.geo,
-        lobes,
-        mode: TransportMode::Radiance,
-    };
-    let mut sum_beta_reflect = Rgb::BLACK;
+    let mut deposit: Option<Deposit> = None;
     // The hash of §4.2 is an xor of per-axis products: hoist each axis's part out of the
     // loops over the box's cells.
-    for z in lo[2]..hi[2] + 1 {
+    let mut z = lo[2];
+    while z <= hi[2] {
         let hz = (z as i64 as u64).wrapping_mul(83492791);
-        for y in lo[1]..hi[1] + 1 {
+        let mut y = lo[1];
+        while y <= hi[1] {
             let hyz = hz ^ (y as i64 as u64).wrapping_mul(19349663);
-            for x in lo[0]..hi[0] + 1 {
-                let h = hyz ^ (x as i64 as u64).wrapping_mul(73856093);
-                let hits = bins.bucket_of_hash(h);
-                if hits.is_empty() {
-                    continue;
+            let mut x = lo[0];
+            while x <= hi[0] {
+                let b = bins.occupied_bucket(hyz ^ (x as i64 as u64).wrapping_mul(73856093));
+                if let Some(b) = b {
+                    let d = deposit.get_or_insert_with(|| Deposit::new(vp, lobes, radius));
+                    let hits = bins.bucket_at(b);
+                    stats.checks += hits.len() as u64;
+                    d.add(hits, [x, y, z]);
                 }
-                stats.checks += hits.len() as u64;
-                let cell = [x, y, z];
-                for h in hits {
-                    if h.cell != cell || h.p.distance_squared(vp.p) > r2 {
-                        continue;
-                    }
-                    m += 1;
-                    match diffuse {
-                        Some(_) => {
-                            // Lambertian lobes reflect only: f = Σr/π when ωi and ωo are on
-                            // the same side of the geometric normal (and ωo is not grazing).
-                            if h.wi.dot(ng) * wo_ng > 0.0 {
-                                sum_beta_reflect += h.beta;
-                            }
-                        }
-                        None => phi += h.beta * bsdf.f(vp.wo, h.wi, ALL),
+                x += 1;
+            }
+            y += 1;
+        }
+        z += 1;
+    }
+    match deposit {
+        Some(d) => {
+            stats.deposits += d.m as u64;
+            d.finish()
+        }
+        None => (Rgb::BLACK, 0),
+    }
+}
+
+/// One visible point's sums over the photons of its cells (see [`gather`]).
+struct Deposit<'a> {
+    vp: &'a VisiblePoint,
+    bsdf: BsdfRef<'a>,
+    r2: f32,
+    ng: Vec3,
+    wo_ng: f32,
+    diffuse: Option<Rgb>,
+    phi: Rgb,
+    sum_beta_reflect: Rgb,
+    m: u32,
+}
+
+impl<'a> Deposit<'a> {
+    fn new(vp: &'a VisiblePoint, lobes: &'a [Lobe], radius: f32) -> Deposit<'a> {
+        let ng = vp.geo.ng;
+        Deposit {
+            vp,
+            bsdf: BsdfRef {
+                geo: &vp.geo,
+                lobes,
+                mode: TransportMode::Radiance,
+            },
+            r2: radius * radius,
+            ng,
+            wo_ng: vp.wo.dot(ng),
+            diffuse: lambertian_only(lobes),
+            phi: Rgb::BLACK,
+            sum_beta_reflect: Rgb::BLACK,
+            m: 0,
+        }
+    }
+
+    /// Adds the photons of `hits` (a bucket) that lie in `cell` and within the radius.
+    #[inline]
+    fn add(&mut self, hits: &[PhotonHit], cell: [i32; 3]) {
+        let vp = self.vp;
+        for h in hits {
+            if h.cell != cell || h.p.distance_squared(vp.p) > self.r2 {
+                continue;
+            }
+            self.m += 1;
+            match self.diffuse {
+                Some(_) => {
+                    // Lambertian lobes reflect only: f = Σr/π when ωi and ωo are on the
+                    // same side of the geometric normal (and ωo is not grazing).
+                    if h.wi.dot(self.ng) * self.wo_ng > 0.0 {
+                        self.sum_beta_reflect += h.beta;
                     }
                 }
+                None => self.phi += h.beta * self.bsdf.f(vp.wo, h.wi, ALL),
             }
         }
     }
-    if let Some(r) = diffuse {
-        if wo_local_z != 0.0 {
-            phi += sum_beta_reflect * (r * INV_PI);
+
+    fn finish(self) -> (Rgb, u32) {
+        let mut phi = self.phi;
+        if let Some(r) = self.diffuse {
+            if self.vp.wo.dot(self.vp.geo.frame.z) != 0.0 {
+                phi += self.sum_beta_reflect * (r * INV_PI);
+            }
         }
+        (phi, self.m)
     }
-    stats.deposits += m as u64;
-    (phi, m)
 }
 
 /// Gather a batch for all pixels, adding into the per-pixel accumulators.
