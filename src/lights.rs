@@ -23,7 +23,7 @@ use crate::shapes::SurfaceInteraction;
 use crate::spectrum::Rgb;
 
 /// The shape an area light sits on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AreaShape {
     /// triangle `tri` of mesh `mesh`
     Triangle {
@@ -31,6 +31,9 @@ pub enum AreaShape {
         mesh: u32,
         /// triangle
         tri: u32,
+        /// the oriented normal when it is the same at every point of the triangle
+        /// ([`TriangleMesh::constant_oriented_normal`]), so that samples need not derive it
+        normal: Option<Vec3>,
     },
     /// a quadric
     Quadric(u32),
@@ -480,9 +483,17 @@ impl Light {
         }
     }
 
-    fn sample_area_shape(geo: &Geometry, shape: AreaShape, u: [f32; 2]) -> (Vec3, Vec3, Vec3, f32) {
+    /// A uniform area sample of the shape (`area` its area).
+    fn sample_area_shape(
+        geo: &Geometry,
+        shape: AreaShape,
+        area: f32,
+        u: [f32; 2],
+    ) -> (Vec3, Vec3, Vec3, f32) {
         match shape {
-            AreaShape::Triangle { mesh, tri } => geo.meshes[mesh as usize].sample(tri as usize, u),
+            AreaShape::Triangle { mesh, tri, normal } => {
+                geo.meshes[mesh as usize].sample_with(tri as usize, u, normal, area)
+            }
             AreaShape::Quadric(q) => {
                 let s = geo.quadrics[q as usize].sample_area(u);
                 (s.p, s.p_error, s.n, s.pdf)
@@ -554,7 +565,7 @@ impl Light {
             } => {
                 let phi = weight(*l) * area * if *two_sided { 2.0 } else { 1.0 };
                 match *shape {
-                    AreaShape::Triangle { mesh, tri } => {
+                    AreaShape::Triangle { mesh, tri, .. } => {
                         let m = &geo.meshes[mesh as usize];
                         let [p0, p1, p2] = m.positions(tri as usize);
                         let b = Bounds3::point(p0).union_point(p1).union_point(p2);
@@ -665,10 +676,15 @@ impl Light {
                 p_error: Vec3::ZERO,
                 n: Vec3::ZERO,
             }),
-            Light::Area { shape, .. } => {
+            Light::Area { shape, area, .. } => {
                 let (p, p_error, n, pdf) = match shape {
-                    AreaShape::Triangle { mesh, tri } => {
-                        let (p, pe, n, pdf_a) = geo.meshes[*mesh as usize].sample(*tri as usize, u);
+                    AreaShape::Triangle { mesh, tri, normal } => {
+                        let (p, pe, n, pdf_a) = geo.meshes[*mesh as usize].sample_with(
+                            *tri as usize,
+                            u,
+                            *normal,
+                            *area,
+                        );
                         let d = p - ref_p;
                         let d2 = d.length_squared();
                         if d2 == 0.0 {
@@ -737,7 +753,7 @@ impl Light {
             return None;
         };
         match *shape {
-            AreaShape::Triangle { mesh, tri } => {
+            AreaShape::Triangle { mesh, tri, .. } => {
                 let m = &geo.meshes[mesh as usize];
                 let [p0, p1, p2] = m.positions(tri as usize);
                 let sh = crate::shapes::RayShear::new(ray.d);
@@ -757,10 +773,10 @@ impl Light {
     /// light at `si`.
     pub fn pdf_li_area(&self, geo: &Geometry, ref_p: Vec3, si: &SurfaceInteraction) -> f32 {
         match self {
-            Light::Area { shape, .. } => match shape {
-                AreaShape::Triangle { mesh, tri } => {
-                    let m = &geo.meshes[*mesh as usize];
-                    let area = m.area(*tri as usize);
+            Light::Area { shape, area, .. } => match shape {
+                AreaShape::Triangle { .. } => {
+                    // `area` is the triangle's own (`TriangleMesh::area`).
+                    let area = *area;
                     let d = si.p - ref_p;
                     let d2 = d.length_squared();
                     let cos = si.n.abs_dot(d.normalize());
@@ -860,9 +876,12 @@ impl Light {
                 })
             }
             Light::Area {
-                shape, two_sided, ..
+                shape,
+                two_sided,
+                area,
+                ..
             } => {
-                let (p, p_error, n, pdf_pos) = Self::sample_area_shape(geo, *shape, u1);
+                let (p, p_error, n, pdf_pos) = Self::sample_area_shape(geo, *shape, *area, u1);
                 if pdf_pos == 0.0 {
                     return None;
                 }

@@ -96,7 +96,11 @@ fn lights(g: &Geometry) -> Vec<(&'static str, Light)> {
         (
             "triangle",
             area(
-                AreaShape::Triangle { mesh: 0, tri: 1 },
+                AreaShape::Triangle {
+                    mesh: 0,
+                    tri: 1,
+                    normal: g.meshes[0].constant_oriented_normal(1),
+                },
                 false,
                 g.meshes[0].area(1),
             ),
@@ -104,7 +108,11 @@ fn lights(g: &Geometry) -> Vec<(&'static str, Light)> {
         (
             "triangle two-sided",
             area(
-                AreaShape::Triangle { mesh: 0, tri: 0 },
+                AreaShape::Triangle {
+                    mesh: 0,
+                    tri: 0,
+                    normal: None,
+                },
                 true,
                 g.meshes[0].area(0),
             ),

@@ -207,19 +207,62 @@ impl TriangleMesh {
 
     /// Uniform area sample on triangle `i`: (point, error bound, oriented normal, 1/area).
     pub fn sample(&self, i: usize, u: [f32; 2]) -> (Vec3, Vec3, Vec3, f32) {
+        self.sample_with(i, u, None, self.area(i))
+    }
+
+    /// [`Self::sample`] given the triangle's area ([`Self::area`]) and its constant oriented
+    /// normal when it has one ([`Self::constant_oriented_normal`]): the same values, without
+    /// deriving them again.
+    #[inline]
+    pub fn sample_with(
+        &self,
+        i: usize,
+        u: [f32; 2],
+        normal: Option<Vec3>,
+        area: f32,
+    ) -> (Vec3, Vec3, Vec3, f32) {
         let [p0, p1, p2] = self.positions(i);
         let [b0, b1] = uniform_sample_triangle(u);
         let b2 = 1.0 - b0 - b1;
         let p = p0 * b0 + p1 * b1 + p2 * b2;
         let p_abs = (p0 * b0).abs() + (p1 * b1).abs() + (p2 * b2).abs();
-        let n = self.oriented_normal(i, [b0, b1, b2]);
-        let area = self.area(i);
+        let n = normal.unwrap_or_else(|| self.oriented_normal(i, [b0, b1, b2]));
         (
             p,
             p_abs * gamma(6),
             n,
             if area > 0.0 { 1.0 / area } else { 0.0 },
         )
+    }
+
+    /// The oriented normal of triangle `i` if [`Self::oriented_normal`] gives the same vector
+    /// at every point of it: always without shading normals; with them, when every vertex
+    /// normal lies clearly on one side of the winding normal (cosine above 10⁻³, far beyond
+    /// what rounding the interpolation can change) and is not tiny.
+    pub fn constant_oriented_normal(&self, i: usize) -> Option<Vec3> {
+        let [p0, p1, p2] = self.positions(i);
+        let ng = (p0 - p2).cross(p1 - p2).normalize();
+        let Some(ns) = &self.n else {
+            return Some(if self.flip_normals { -ng } else { ng });
+        };
+        let [a, b, c] = self.tri(i);
+        let cosines = [ns[a], ns[b], ns[c]].map(|v| {
+            let len = v.length();
+            if len >= 1e-6 && len.is_finite() {
+                ng.dot(v) / len
+            } else {
+                0.0
+            }
+        });
+        if !ng.is_finite() {
+            None
+        } else if cosines.iter().all(|&c| c > 1e-3) {
+            Some(ng)
+        } else if cosines.iter().all(|&c| c < -1e-3) {
+            Some(-ng)
+        } else {
+            None
+        }
     }
 }
 
@@ -664,5 +707,47 @@ mod tests {
         // Shading normals decide the orientation when present.
         m.n = Some(vec![vec3(0.0, 0.0, 1.0); 4]);
         assert!(m.sample(1, [0.3, 0.6]).2.z > 0.99);
+    }
+
+    #[test]
+    fn constant_normal_is_the_normal_everywhere_or_none() {
+        let mut rng = Rng::new(17);
+        let (mut constant, mut varying) = (0, 0);
+        for k in 0..400 {
+            let mut m = quad_mesh();
+            m.flip_normals = k % 2 == 0;
+            // No shading normals, normals on one side, or some tilted past the triangle's
+            // plane (the interpolated orientation then changes across the triangle).
+            if k % 4 != 1 {
+                let mixed = k % 4 != 0;
+                let side = if k % 8 < 4 { 1.0 } else { -1.0 };
+                m.n = Some(
+                    (0..4)
+                        .map(|_| {
+                            let t = |r: f32| r - 0.5;
+                            let z = if mixed { rng.uniform() - 0.3 } else { 1.0 };
+                            vec3(t(rng.uniform()), t(rng.uniform()), side * z)
+                                * (0.5 + rng.uniform())
+                        })
+                        .collect(),
+                );
+            }
+            for tri in 0..2 {
+                let fixed = m.constant_oriented_normal(tri);
+                match fixed {
+                    Some(_) => constant += 1,
+                    None => varying += 1,
+                }
+                for _ in 0..50 {
+                    let u = rng.uniform2();
+                    let plain = m.sample(tri, u);
+                    let with = m.sample_with(tri, u, fixed, m.area(tri));
+                    assert_eq!(plain.0.to_array(), with.0.to_array());
+                    assert_eq!(plain.2.to_array(), with.2.to_array(), "case {k}");
+                    assert_eq!(plain.3.to_bits(), with.3.to_bits());
+                }
+            }
+        }
+        assert!(constant > 200 && varying > 20, "{constant} {varying}");
     }
 }

@@ -1474,12 +1474,14 @@ fn directive_area_light_one_per_triangle() {
     let a = area_lights(&s);
     assert_eq!(a.len(), 2, "one area light per triangle");
     for (k, (shape, l, two_sided, area)) in a.iter().enumerate() {
-        assert_eq!(
-            *shape,
-            AreaShape::Triangle {
-                mesh: 0,
-                tri: k as u32
-            }
+        // A flat quad without shading normals: the same oriented normal everywhere.
+        assert!(
+            matches!(
+                *shape,
+                AreaShape::Triangle { mesh: 0, tri, normal: Some(n) }
+                    if tri == k as u32 && n.z.abs() > 0.999
+            ),
+            "{shape:?}"
         );
         assert_rgb(*l, [1.0, 2.0, 3.0], 1e-6, "L * scale");
         assert!(*two_sided);

@@ -30,7 +30,11 @@ fn many_lights(seed: u64) -> (Geometry, Vec<Light>) {
     });
     for t in 0..24u32 {
         lights.push(Light::Area {
-            shape: AreaShape::Triangle { mesh: 0, tri: t },
+            shape: AreaShape::Triangle {
+                mesh: 0,
+                tri: t,
+                normal: g.meshes[0].constant_oriented_normal(t as usize),
+            },
             l: rgb(1.0 + 5.0 * r(), 1.0, 0.5),
             two_sided: t % 3 == 0,
             area: g.meshes[0].area(t as usize),

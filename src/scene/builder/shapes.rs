@@ -164,9 +164,15 @@ impl Builder {
         for tri in 0..n as u32 {
             let light = match emit {
                 Some((l, two_sided)) => {
-                    let area = self.geometry.meshes[mesh_id as usize].area(tri as usize);
+                    let m = &self.geometry.meshes[mesh_id as usize];
+                    let area = m.area(tri as usize);
+                    let normal = m.constant_oriented_normal(tri as usize);
                     self.lights.push(Light::Area {
-                        shape: AreaShape::Triangle { mesh: mesh_id, tri },
+                        shape: AreaShape::Triangle {
+                            mesh: mesh_id,
+                            tri,
+                            normal,
+                        },
                         l,
                         two_sided,
                         area,
