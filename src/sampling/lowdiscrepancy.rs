@@ -89,8 +89,7 @@ fn pow_f64(base: f64, mut n: u32) -> f64 {
 /// 128-bit arithmetic when `reversed * base + last` overflows `u64` (only possible for indices
 /// close to `2^64`).
 #[inline(always)]
-fn finish_reversed(reversed: u64, base: u64, last: u64, extra: f64, n: u32) -> f64 {
-    let scale = pow_f64(base as f64, n);
+fn finish_reversed(reversed: u64, base: u64, last: u64, extra: f64, scale: f64) -> f64 {
     match reversed.checked_mul(base).and_then(|r| r.checked_add(last)) {
         Some(r) => (r as f64 + extra) / scale,
         None => {
@@ -109,7 +108,13 @@ fn finish_reversed(reversed: u64, base: u64, last: u64, extra: f64, n: u32) -> f
 /// last one goes through [`finish_reversed`]. `#[inline(always)]` so that calls with a literal
 /// base get division by a constant, and so that the identity `map` compiles away.
 #[inline(always)]
-fn reverse_digits(base: u64, mut a: u64, map: impl Fn(u64) -> u64, tail: f64) -> f64 {
+fn reverse_digits(
+    base: u64,
+    mut a: u64,
+    map: impl Fn(u64) -> u64,
+    tail: f64,
+    pow: impl Fn(u32) -> f64,
+) -> f64 {
     let base2 = base * base;
     let mut reversed: u64 = 0;
     let mut n = 0u32;
@@ -130,9 +135,9 @@ fn reverse_digits(base: u64, mut a: u64, map: impl Fn(u64) -> u64, tail: f64) ->
     }
     if a == 0 {
         // Only reached for a == 0 (a leading digit is never zero).
-        return (reversed as f64 + tail) / pow_f64(base as f64, n);
+        return (reversed as f64 + tail) / pow(n);
     }
-    finish_reversed(reversed, base, map(a), tail, n + 1)
+    finish_reversed(reversed, base, map(a), tail, pow(n + 1))
 }
 
 /// Bases up to this prime (the first [`TABLE_DIMS`] dimensions) have digit tables.
@@ -273,7 +278,7 @@ fn table_dispatch(dim: usize, t: &DigitTable, a: u64, tail: f64) -> f64 {
 /// Radical inverse of `a` in `base` (2..=8161) as an `f64` (not yet clamped).
 #[inline(always)]
 fn radical_inverse_base(base: u64, a: u64) -> f64 {
-    reverse_digits(base, a, |d| d, 0.0)
+    reverse_digits(base, a, |d| d, 0.0, |n| pow_f64(base as f64, n))
 }
 
 /// Scrambled radical inverse in `base` (2..=8161) as an `f64` (not yet clamped).
@@ -297,7 +302,22 @@ fn scrambled_radical_inverse_base(base: u64, perm: &[u16], a: u64) -> f64 {
         }
     };
     let tail = map(0) as f64 / (base - 1) as f64;
-    reverse_digits(base, a, map, tail)
+    reverse_digits(base, a, map, tail, |n| pow_f64(base as f64, n))
+}
+
+/// [`scrambled_radical_inverse_base`] for one of [`DigitPermutations`]' own permutations (a
+/// permutation of `0..base`, so no digit needs the identity or a reduction), with its tail and
+/// powers precomputed: the same value bit for bit.
+#[inline(always)]
+fn permuted_radical_inverse_base(base: u64, p: &Permutation, a: u64) -> f64 {
+    let map = |d: u64| u64::from(p.digits.get(d as usize).copied().unwrap_or(0));
+    let pow = |n: u32| {
+        p.pow_f
+            .get(n as usize)
+            .copied()
+            .unwrap_or_else(|| pow_f64(base as f64, n))
+    };
+    reverse_digits(base, a, map, p.tail, pow)
 }
 
 /// Invokes `$m!` with `dimension => prime` pairs for the first 64 primes, so that the radical
@@ -347,6 +367,25 @@ fn scrambled_radical_inverse_dispatch(dim: usize, perm: &[u16], a: u64) -> f64 {
                 _ => scrambled_radical_inverse_base(
                     u64::from(PRIMES[dim % PRIME_TABLE_SIZE]),
                     perm,
+                    a,
+                ),
+            }
+        };
+    }
+    with_small_primes!(arms)
+}
+
+/// [`permuted_radical_inverse_base`] for a dimension already reduced modulo the table size.
+#[inline]
+fn permuted_radical_inverse_dispatch(dim: usize, p: &Permutation, a: u64) -> f64 {
+    macro_rules! arms {
+        ($($d:literal => $p:literal),*) => {
+            match dim {
+                0 => permuted_radical_inverse_base(2, p, a),
+                $($d => permuted_radical_inverse_base($p, p, a),)*
+                _ => permuted_radical_inverse_base(
+                    u64::from(PRIMES[dim % PRIME_TABLE_SIZE]),
+                    p,
                     a,
                 ),
             }
@@ -449,6 +488,33 @@ impl SplitMix64 {
     }
 }
 
+/// One dimension's digit permutation with what its radical inverse needs besides: the
+/// contribution of the zero digits above the most significant one (`perm[0] / (base − 1)`)
+/// and the powers `base^n` that scale the result.
+#[derive(Clone, Debug)]
+struct Permutation {
+    digits: Box<[u16]>,
+    tail: f64,
+    /// `pow_f64(base, n)` for the digit counts of 64-bit indices in bases from 67 on (smaller
+    /// bases have digit tables; larger counts are computed)
+    pow_f: [f64; 12],
+}
+
+impl Permutation {
+    fn new(digits: Box<[u16]>) -> Permutation {
+        let base = digits.len() as u64;
+        let tail = match digits.first() {
+            Some(&p0) if base > 1 => u64::from(p0) as f64 / (base - 1) as f64,
+            _ => 0.0,
+        };
+        Permutation {
+            pow_f: std::array::from_fn(|n| pow_f64(base as f64, n as u32)),
+            digits,
+            tail,
+        }
+    }
+}
+
 /// Random digit permutations for every prime base of the table: permutation `dim` is a uniformly
 /// shuffled `0..PRIMES[dim]`, deterministic in the seed. All of them would be about 3.7 million
 /// `u16` entries (7.4 MiB), but a render reads only the few dozen dimensions its paths use: each
@@ -458,7 +524,7 @@ impl SplitMix64 {
 pub struct DigitPermutations {
     seed: u64,
     /// permutation `d`, once built
-    perms: Vec<std::sync::OnceLock<Box<[u16]>>>,
+    perms: Vec<std::sync::OnceLock<Permutation>>,
     /// digit tables of the first [`TABLE_DIMS`] permutations
     tables: Vec<DigitTable>,
 }
@@ -506,14 +572,18 @@ impl DigitPermutations {
         if let (Some(t), true) = (self.tables.get(d), a < TABLE_MAX_INDEX) {
             return to_unit_f32(table_dispatch(d, t, a, t.tail));
         }
-        scrambled_radical_inverse(dim, self.get(dim), a)
+        to_unit_f32(permuted_radical_inverse_dispatch(d, self.permutation(d), a))
     }
 
     /// The permutation of `0..PRIMES[dim]` for dimension `dim` (wrapping modulo
     /// [`PRIME_TABLE_SIZE`]), ready for [`scrambled_radical_inverse`].
     pub fn get(&self, dim: usize) -> &[u16] {
+        &self.permutation(dim).digits
+    }
+
+    fn permutation(&self, dim: usize) -> &Permutation {
         let d = dim % PRIME_TABLE_SIZE;
-        self.perms[d].get_or_init(|| Self::shuffle(self.seed, d))
+        self.perms[d].get_or_init(|| Permutation::new(Self::shuffle(self.seed, d)))
     }
 }
 
