@@ -867,8 +867,11 @@ mod tests {
             indices.push(rng >> (rng % 64));
         }
         indices.extend([TABLE_MAX_INDEX - 1, TABLE_MAX_INDEX, 4095, 4096, 2186, 2187]);
-        for (dim, &prime) in PRIMES.iter().enumerate().take(TABLE_DIMS + 2) {
-            let base = prime as usize;
+        // The table dimensions, the first ones past them, and the literal-base and general
+        // arms of the dispatch further on.
+        let dims = (0..TABLE_DIMS + 2).chain([63, 64, 100, PRIME_TABLE_SIZE - 1]);
+        for dim in dims {
+            let base = PRIMES[dim] as usize;
             let identity: Vec<u16> = (0..base as u16).collect();
             for &a in &indices {
                 assert_eq!(
