@@ -7,7 +7,17 @@ pub struct Distribution1D {
     func: Vec<f32>,
     cdf: Vec<f32>,
     func_int: f32,
+    /// `guide[j]`: the bin of `u = j / G` for `G + 1` evenly spaced values (none for small
+    /// distributions), so that a search starts among a few dozen entries of the CDF instead
+    /// of the whole of it: an environment map's rows are thousands of bins, and a binary
+    /// search over them missed the cache at almost every step.
+    guide: Vec<u32>,
 }
+
+/// Distributions of at least this many bins get a guide table.
+const GUIDE_MIN_BINS: usize = 64;
+/// Bins per guide cell (the guide costs half a byte per bin).
+const BINS_PER_GUIDE_CELL: usize = 8;
 
 impl Distribution1D {
     /// From non-negative bin values (negative and non-finite values count as zero).
@@ -38,11 +48,19 @@ impl Distribution1D {
             }
         }
         cdf[n] = 1.0;
-        Distribution1D {
+        let mut d = Distribution1D {
             func,
             cdf,
             func_int,
+            guide: Vec::new(),
+        };
+        if n >= GUIDE_MIN_BINS {
+            let cells = n.div_ceil(BINS_PER_GUIDE_CELL);
+            d.guide = (0..=cells)
+                .map(|j| d.search(0, n, j as f32 / cells as f32) as u32)
+                .collect();
         }
+        d
     }
 
     /// Number of bins.
@@ -60,11 +78,36 @@ impl Distribution1D {
         self.func[i]
     }
 
+    /// Largest i with cdf[i] <= u, clamped to [0, n-1].
     fn find_interval(&self, u: f32) -> usize {
-        // Largest i with cdf[i] <= u, clamped to [0, n-1].
         let n = self.func.len();
-        let mut lo = 0usize;
-        let mut hi = n; // cdf[hi] is the last candidate
+        if self.guide.len() > 1 && (0.0..1.0).contains(&u) {
+            // The CDF never decreases, so the answer grows with u: for u in guide cell k it
+            // lies between the answers at the cell's neighbours' bounds (one cell of margin
+            // on each side for the rounding of u·G), and the search there finds the same
+            // index as over the whole CDF (tested).
+            let cells = self.guide.len() - 1;
+            let k = ((u * cells as f32) as usize).min(cells - 1);
+            let lo = if k == 0 {
+                0
+            } else {
+                self.guide[k - 1] as usize
+            };
+            let hi = if k + 2 > cells {
+                n
+            } else {
+                self.guide[k + 2] as usize
+            };
+            return self.search(lo, hi, u);
+        }
+        self.search(0, n, u)
+    }
+
+    /// Largest i in lo..=hi with cdf[i] <= u (lo when none is, which `cdf[lo] <= u` rules
+    /// out except below the CDF), clamped to [0, n-1].
+    #[inline]
+    fn search(&self, mut lo: usize, mut hi: usize, u: f32) -> usize {
+        let n = self.func.len();
         while lo < hi {
             let mid = (lo + hi).div_ceil(2);
             if self.cdf[mid] <= u {
@@ -169,6 +212,37 @@ impl Distribution2D {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn guided_search_finds_the_bin_of_the_full_search() {
+        let mut rng = crate::sampling::Rng::new(8);
+        for case in 0..40 {
+            let n = 64 + case * 37;
+            // Peaked, flat and zero-run functions (zero runs make equal CDF values).
+            let f: Vec<f32> = (0..n)
+                .map(|i| match case % 3 {
+                    0 => (rng.uniform() * 8.0).exp(),
+                    1 if i % 7 < 4 => 0.0,
+                    _ => rng.uniform(),
+                })
+                .collect();
+            let d = Distribution1D::new(&f);
+            assert!(!d.guide.is_empty());
+            let mut us: Vec<f32> = (0..2000).map(|_| rng.uniform()).collect();
+            // Every CDF value itself, its neighbours, and the ends.
+            for &c in &d.cdf {
+                us.extend([
+                    c,
+                    f32::from_bits(c.to_bits().saturating_sub(1)),
+                    f32::from_bits(c.to_bits() + 1),
+                ]);
+            }
+            us.extend([0.0, crate::sampling::ONE_MINUS_EPSILON, 1.0, -0.5, 2.0]);
+            for u in us {
+                assert_eq!(d.find_interval(u), d.search(0, n, u), "case {case} u {u}");
+            }
+        }
+    }
 
     #[test]
     fn discrete_matches_weights() {
