@@ -184,7 +184,8 @@ impl EventTable {
         let h = (c[0] as u32 as u64).wrapping_mul(73_856_093)
             ^ (c[1] as u32 as u64).wrapping_mul(19_349_663)
             ^ (c[2] as u32 as u64).wrapping_mul(83_492_791);
-        (h % (self.start.len() as u64 - 1)) as usize
+        // The bucket count is a power of two: `h % n` as a mask instead of a division.
+        (h & (self.start.len() as u64 - 2)) as usize
     }
 
     fn build(events: &[VolumePhoton], cell: f32) -> EventTable {
