@@ -338,60 +338,45 @@ macro_rules! with_small_primes {
     };
 }
 
+/// `f(PRIMES[dim])` for a dimension already reduced modulo [`PRIME_TABLE_SIZE`], with the base
+/// as a literal for the first 64 dimensions: inlined into each arm, `f` then divides by a
+/// constant.
+#[inline(always)]
+fn with_base<R>(dim: usize, f: impl Fn(u64) -> R) -> R {
+    macro_rules! arms {
+        ($($d:literal => $p:literal),*) => {
+            match dim {
+                0 => f(2),
+                $($d => f($p),)*
+                _ => f(u64::from(PRIMES[dim % PRIME_TABLE_SIZE])),
+            }
+        };
+    }
+    with_small_primes!(arms)
+}
+
 /// Unclamped radical inverse for a dimension already reduced modulo [`PRIME_TABLE_SIZE`].
 #[inline]
 fn radical_inverse_dispatch(dim: usize, a: u64) -> f64 {
     if dim > 0 && dim < TABLE_DIMS && a < TABLE_MAX_INDEX {
         return table_dispatch(dim, &identity_tables()[dim], a, 0.0);
     }
-    macro_rules! arms {
-        ($($d:literal => $p:literal),*) => {
-            match dim {
-                0 => a.reverse_bits() as f64 * TWO_POW_M64,
-                $($d => radical_inverse_base($p, a),)*
-                _ => radical_inverse_base(u64::from(PRIMES[dim % PRIME_TABLE_SIZE]), a),
-            }
-        };
+    if dim == 0 {
+        return a.reverse_bits() as f64 * TWO_POW_M64;
     }
-    with_small_primes!(arms)
+    with_base(dim, |base| radical_inverse_base(base, a))
 }
 
 /// Unclamped scrambled radical inverse for a dimension already reduced modulo the table size.
 #[inline]
 fn scrambled_radical_inverse_dispatch(dim: usize, perm: &[u16], a: u64) -> f64 {
-    macro_rules! arms {
-        ($($d:literal => $p:literal),*) => {
-            match dim {
-                0 => scrambled_radical_inverse_base(2, perm, a),
-                $($d => scrambled_radical_inverse_base($p, perm, a),)*
-                _ => scrambled_radical_inverse_base(
-                    u64::from(PRIMES[dim % PRIME_TABLE_SIZE]),
-                    perm,
-                    a,
-                ),
-            }
-        };
-    }
-    with_small_primes!(arms)
+    with_base(dim, |base| scrambled_radical_inverse_base(base, perm, a))
 }
 
 /// [`permuted_radical_inverse_base`] for a dimension already reduced modulo the table size.
 #[inline]
 fn permuted_radical_inverse_dispatch(dim: usize, p: &Permutation, a: u64) -> f64 {
-    macro_rules! arms {
-        ($($d:literal => $p:literal),*) => {
-            match dim {
-                0 => permuted_radical_inverse_base(2, p, a),
-                $($d => permuted_radical_inverse_base($p, p, a),)*
-                _ => permuted_radical_inverse_base(
-                    u64::from(PRIMES[dim % PRIME_TABLE_SIZE]),
-                    p,
-                    a,
-                ),
-            }
-        };
-    }
-    with_small_primes!(arms)
+    with_base(dim, |base| permuted_radical_inverse_base(base, p, a))
 }
 
 /// Radical inverse of `a` in base `PRIMES[dim]`: the base-`b` digits of `a` mirrored about the

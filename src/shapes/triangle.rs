@@ -84,8 +84,13 @@ impl TriangleMesh {
 
     /// The oriented geometric normal at barycentrics `b` (used by hits and by samples).
     pub fn oriented_normal(&self, i: usize, b: [f32; 3]) -> Vec3 {
+        self.orient(self.winding_normal(i), i, b)
+    }
+
+    /// The unit normal of triangle `i` by its vertex order, before [`Self::orient`].
+    fn winding_normal(&self, i: usize) -> Vec3 {
         let [p0, p1, p2] = self.positions(i);
-        self.orient((p0 - p2).cross(p1 - p2).normalize(), i, b)
+        (p0 - p2).cross(p1 - p2).normalize()
     }
 
     /// Orients the unit winding normal `n` of triangle `i`: towards the interpolated shading
@@ -240,8 +245,7 @@ impl TriangleMesh {
     /// normal lies clearly on one side of the winding normal (cosine above 10⁻³, far beyond
     /// what rounding the interpolation can change) and is not tiny.
     pub fn constant_oriented_normal(&self, i: usize) -> Option<Vec3> {
-        let [p0, p1, p2] = self.positions(i);
-        let ng = (p0 - p2).cross(p1 - p2).normalize();
+        let ng = self.winding_normal(i);
         let Some(ns) = &self.n else {
             return Some(if self.flip_normals { -ng } else { ng });
         };
