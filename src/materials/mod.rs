@@ -459,6 +459,52 @@ mod tests {
     }
 
     #[test]
+    fn uber_of_index_one_has_no_reflection_lobes_and_the_same_value() {
+        let mut t = Textures::default();
+        let kd = t.spectrum_const(Rgb::splat(0.64));
+        let ks = t.spectrum_const(Rgb::splat(0.3));
+        let kr = t.spectrum_const(Rgb::splat(0.2));
+        let zero = t.spectrum_const(Rgb::BLACK);
+        let one = t.spectrum_const(Rgb::WHITE);
+        let rough = t.float_const(0.05);
+        let s = si();
+        let ctx = tex_ctx(&s, None);
+        let bsdf_for = |eta: f32, t: &mut Textures| {
+            let eta = t.float_const(eta);
+            let m = Material {
+                kind: MaterialKind::Uber(Uber {
+                    kd,
+                    ks,
+                    kr,
+                    kt: zero,
+                    urough: rough,
+                    vrough: rough,
+                    eta,
+                    opacity: one,
+                    remap: false,
+                }),
+                bump: NONE,
+            };
+            m.bsdf(&[], &s, &ctx, t, TransportMode::Radiance).unwrap()
+        };
+        let exact = bsdf_for(1.0, &mut t);
+        let near = bsdf_for(1.0 + 1e-6, &mut t);
+        assert_eq!(exact.num_components(crate::bsdf::ALL), 1);
+        assert_eq!(near.num_components(crate::bsdf::ALL), 3);
+        // The Fresnel factor of the dropped lobes vanishes as η → 1: the values agree.
+        for (wo, wi) in [
+            (vec3(0.0, 0.3, 1.0), vec3(0.5, 0.0, 1.0)),
+            (vec3(0.1, 0.0, 1.0), vec3(-0.1, 0.0, 1.0)),
+            (vec3(0.9, 0.2, 0.3), vec3(-0.8, -0.1, 0.4)),
+        ] {
+            let (wo, wi) = (wo.normalize(), wi.normalize());
+            let (a, b) = (exact.f(wo, wi), near.f(wo, wi));
+            assert!((a.g - b.g).abs() < 1e-4 * b.g, "{a:?} vs {b:?}");
+            assert!((a.g - 0.64 / std::f32::consts::PI).abs() < 1e-6, "{a:?}");
+        }
+    }
+
+    #[test]
     fn mix_weights_the_lobes() {
         let mut t = Textures::default();
         let a = t.spectrum_const(Rgb::splat(0.8));
