@@ -183,6 +183,48 @@ pub fn emission_weight(
     }
 }
 
+/// Emission found by the path at `hit` (or, escaping, from the environment), weighted
+/// against light sampling at the previous vertex (`prev`: None after the camera or a
+/// specular bounce, where light sampling could not have found it).
+pub fn found_emission(
+    scene: &Scene,
+    lights: &LightSampler,
+    strategy: DirectStrategy,
+    ray: &crate::geometry::Ray,
+    hit: Option<&SurfaceInteraction>,
+    prev: Option<&PrevVertex>,
+) -> Rgb {
+    match hit {
+        Some(si) => {
+            if si.area_light == crate::shapes::NONE {
+                return Rgb::BLACK;
+            }
+            let le = surface_le(scene, si, si.wo);
+            match prev {
+                None => le,
+                Some(pv) if !le.is_black() => {
+                    let idx = si.area_light as usize;
+                    let pdf = scene.lights[idx].pdf_li_area(&scene.geometry, pv.p, si);
+                    le * emission_weight(lights, pv, idx, pdf, strategy)
+                }
+                Some(_) => Rgb::BLACK,
+            }
+        }
+        None => match prev {
+            None => escaped_le(scene, ray),
+            Some(pv) => {
+                let mut l = Rgb::BLACK;
+                for &i in &scene.infinite_lights {
+                    let light = &scene.lights[i as usize];
+                    let pdf = light.pdf_li_dir(ray.d.normalize());
+                    l += light.le(ray) * emission_weight(lights, pv, i as usize, pdf, strategy);
+                }
+                l
+            }
+        },
+    }
+}
+
 /// Direct lighting from light `light_idx` with MIS.
 pub fn estimate_direct(
     scene: &Scene,

@@ -15,8 +15,9 @@
 //! per-sample stream seeded by one sampler dimension, since their count is unbounded.
 //! Subsurface materials are rendered by their boundary only (as by SPPM).
 
+use super::direct::found_emission;
 use super::direct::{bsdf_at, light_sample_weight, sample_light, DirectStrategy, PrevVertex};
-use super::path::{found_emission, PathSettings};
+use super::path::PathSettings;
 use crate::bsdf::{BsdfRef, TransportMode, ALL, SPECULAR, TRANSMISSION};
 use crate::geometry::{Ray, Vec3};
 use crate::lights::sampler::LightSampler;

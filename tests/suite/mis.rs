@@ -24,15 +24,15 @@ use caustica::spectrum::Rgb;
 use rayon::prelude::*;
 use std::path::Path;
 
-const RES: usize = 16;
+pub(crate) const RES: usize = 16;
 const BLOCKS: usize = 4;
 const Z_MAX: f64 = 5.0;
 
 /// Per-pixel sample mean and variance of the mean, per channel, and the number of samples
 /// that carried any light.
-struct Stats {
-    mean: Vec<[f64; 3]>,
-    var_of_mean: Vec<[f64; 3]>,
+pub(crate) struct Stats {
+    pub(crate) mean: Vec<[f64; 3]>,
+    pub(crate) var_of_mean: Vec<[f64; 3]>,
     hits: Vec<u32>,
 }
 
@@ -40,7 +40,7 @@ fn scene(text: &str, dir: &Path) -> Scene {
     load_str(text, "mis-test.pbrt", dir).unwrap_or_else(|e| panic!("{e}\n{text}"))
 }
 
-fn render(s: &Scene, strategy: DirectStrategy, spp: u32, seed: u64) -> Stats {
+pub(crate) fn render(s: &Scene, strategy: DirectStrategy, spp: u32, seed: u64) -> Stats {
     let mut settings = match &s.integrator {
         IntegratorSettings::Path(p) => p.clone(),
         _ => PathSettings::default(),

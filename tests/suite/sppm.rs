@@ -342,3 +342,111 @@ fn the_global_schedule_converges_to_the_furnace_and_the_caustic() {
         "caustic {img_mean} ± {se}, image light {want_mean}"
     );
 }
+
+/// Glossy surfaces lit by every kind of light, seen by a camera that nothing else sees: the
+/// floor's two halves (rough metal, and an uber of glossy and specular reflection) lie in
+/// one plane and the lights are black, so no camera path finds a visible point, the photons
+/// add nothing and SPPM's image is its camera pass alone: emission plus direct lighting at
+/// the first vertex, which goes on (maxdepth 2) and so takes the BSDF half of its MIS from
+/// the continuation. That is the path tracer's maxdepth-1 image.
+fn glossy_direct_scene(max_depth: u32) -> String {
+    let res = crate::mis::RES;
+    format!(
+        r#"
+LookAt 0 1.2 3   0 0 0   0 1 0
+Camera "perspective" "float fov" [ 50 ]
+Film "image" "integer xresolution" [ {res} ] "integer yresolution" [ {res} ]
+Integrator "sppm" "integer maxdepth" [ {max_depth} ] "integer numiterations" [ 512 ]
+    "integer photonsperiteration" [ 100 ] "float radius" [ 0.05 ]
+WorldBegin
+AttributeBegin
+  LightSource "infinite" "rgb L" [ 0.05 0.06 0.08 ]
+AttributeEnd
+LightSource "point" "point from" [ 1 1.5 0.5 ] "rgb I" [ 0.6 0.5 0.4 ]
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [ 8 7 5 ]
+  Material "matte" "rgb Kd" [ 0 0 0 ]
+  Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ]
+    "point P" [ -0.9 0.6 -0.8  -0.4 0.6 -0.8  -0.4 1.0 -0.9  -0.9 1.0 -0.9 ]
+AttributeEnd
+AttributeBegin
+  AreaLightSource "diffuse" "rgb L" [ 3 5 9 ]
+  Material "matte" "rgb Kd" [ 0 0 0 ]
+  Translate 0.6 0.5 -0.6
+  Shape "sphere" "float radius" [ 0.15 ]
+AttributeEnd
+Material "metal" "float roughness" [ 0.05 ] "bool remaproughness" [ "false" ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ]
+  "point P" [ -2 0 -2  0 0 -2  0 0 2  -2 0 2 ]
+Material "uber" "rgb Kd" [ 0 0 0 ] "rgb Ks" [ 0.7 0.6 0.5 ] "rgb Kr" [ 0.1 0.1 0.1 ]
+    "float roughness" [ 0.2 ]
+Shape "trianglemesh" "integer indices" [ 0 1 2 0 2 3 ]
+  "point P" [ 0 0 -2  2 0 -2  2 0 2  0 0 2 ]
+WorldEnd
+"#
+    )
+}
+
+#[test]
+fn camera_pass_direct_lighting_on_glossy_paths_matches_the_path_tracer() {
+    use caustica::integrators::direct::DirectStrategy;
+    let res = crate::mis::RES;
+    // SPPM's estimate: the mean of two independently seeded renders, whose difference gives
+    // each pixel's variance.
+    let sppm_scene = scene(&glossy_direct_scene(2));
+    let runs: Vec<RenderReport> = [1u64, 2]
+        .iter()
+        .map(|&seed| {
+            let mut set = settings(&sppm_scene);
+            set.seed = seed;
+            let rep = render(&sppm_scene, &set, DepositMode::Gather);
+            assert_eq!(
+                rep.visible_points, 0,
+                "the scene must leave the photons out"
+            );
+            rep
+        })
+        .collect();
+    // The reference: the path tracer with light sampling only (no BSDF sampling, no MIS).
+    let path_text = glossy_direct_scene(2).replace(
+        r#"Integrator "sppm" "integer maxdepth" [ 2 ]"#,
+        r#"Integrator "path" "integer maxdepth" [ 1 ]"#,
+    );
+    let reference = crate::mis::render(&scene(&path_text), DirectStrategy::Light, 4096, 11);
+    let blocks = 4;
+    let bs = res / blocks;
+    let mut worst = 0.0f64;
+    for c in 0..3 {
+        for b in 0..=blocks * blocks {
+            // Block b < 16 of the 4 × 4 grid, and the whole image last.
+            let inside = |x: usize, y: usize| {
+                b == blocks * blocks || (x / bs, y / bs) == (b % blocks, b / blocks)
+            };
+            let (mut s, mut s_var, mut r, mut r_var, mut n) = (0.0, 0.0, 0.0, 0.0, 0usize);
+            for y in 0..res {
+                for x in 0..res {
+                    if !inside(x, y) {
+                        continue;
+                    }
+                    let i = y * res + x;
+                    let (a, d) = (runs[0].image[i][c] as f64, runs[1].image[i][c] as f64);
+                    s += (a + d) / 2.0;
+                    s_var += (a - d).powi(2) / 4.0;
+                    r += reference.mean[i][c];
+                    r_var += reference.var_of_mean[i][c];
+                    n += 1;
+                }
+            }
+            let n = n as f64;
+            let (s, r) = (s / n, r / n);
+            let se = ((s_var + r_var) / (n * n)).sqrt();
+            let z = (s - r).abs() / (se + 1e-4 * r);
+            worst = worst.max(z);
+            assert!(
+                z < 5.0,
+                "channel {c}, block {b}: SPPM {s} vs path tracer {r} (standard error {se})"
+            );
+        }
+    }
+    eprintln!("largest difference: {worst:.2} standard errors");
+}

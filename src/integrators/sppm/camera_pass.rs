@@ -8,8 +8,10 @@ use super::{PixelState, SppmContext, VisiblePoint};
 use crate::bsdf::{Lobe, TransportMode, DIFFUSE, GLOSSY, REFLECTION, TRANSMISSION};
 use crate::geometry::Ray;
 use crate::geometry::{vec2, Bounds3, Vec3};
-use crate::integrators::direct::DirectStrategy;
-use crate::integrators::direct::{bsdf_at, escaped_le, sample_one_light, surface_le};
+use crate::integrators::direct::DirectStrategy::{self, Mis};
+use crate::integrators::direct::{
+    bsdf_at, found_emission, light_sample_mis, sample_one_light, PrevVertex,
+};
 use crate::integrators::volpath::{light_sample_media, Scatterer};
 use crate::materials::TexDiffs;
 use crate::media::MediumSample;
@@ -97,6 +99,7 @@ pub fn trace_tile(
     let _flush = crate::integrators::fpenv::FlushDenormals::new();
     let scene = ctx.scene;
     let max_depth = ctx.settings.max_depth;
+    let lights = &ctx.direct_lights;
     let (spread_angle, spread_offset) = scene.camera.pixel_spread();
     scratch.lobes.clear();
     let mut out = TileOutput::default();
@@ -141,6 +144,7 @@ pub fn trace_tile(
             let mut beta = Rgb::splat(weight);
             let mut ld = Rgb::BLACK;
             let mut specular_bounce = false;
+            let mut prev: Option<PrevVertex> = None;
             let mut depth = 0u32;
             let mut crossings = 0u32;
             let mut path_len = 0.0f32;
@@ -165,9 +169,13 @@ pub fn trace_tile(
                         break;
                     }
                 }
+                // Emission the path finds: at full weight from the camera and after specular
+                // bounces, MIS-weighted after a bounce that took the BSDF half of a
+                // vertex's direct lighting (`prev`).
+                let sees_emission = depth == 0 || specular_bounce || prev.is_some();
                 let Some(si) = hit else {
-                    if depth == 0 || specular_bounce {
-                        ld += beta * escaped_le(scene, &ray);
+                    if sees_emission {
+                        ld += beta * found_emission(scene, lights, Mis, &ray, None, prev.as_ref());
                     }
                     break;
                 };
@@ -192,37 +200,32 @@ pub fn trace_tile(
                     continue;
                 }
                 let wo = si.wo;
-                if depth == 0 || specular_bounce {
-                    ld += beta * surface_le(scene, &si, wo);
+                if sees_emission {
+                    ld += beta * found_emission(scene, lights, Mis, &ray, Some(&si), prev.as_ref());
                 }
-                let u_choice = sampler.get_1d();
-                let u_light = sampler.get_2d();
-                let u_scatter = sampler.get_2d();
+                let is_diffuse = bsdf.num_components(DIFFUSE | REFLECTION | TRANSMISSION) > 0;
+                let is_glossy = bsdf.num_components(GLOSSY | REFLECTION | TRANSMISSION) > 0;
+                let u = DirectSamples {
+                    choice: sampler.get_1d(),
+                    light: sampler.get_2d(),
+                    scatter: sampler.get_2d(),
+                };
+                let ends = is_diffuse || depth + 1 >= max_depth;
                 ld += beta
                     * match rng.as_mut() {
                         // In media: a light sample with the transmittance to the light.
                         Some(rng) => light_sample_media(
                             scene,
-                            &ctx.direct_lights,
+                            lights,
                             &Scatterer::Surface(&si, &bsdf.view()),
                             medium,
-                            u_choice,
-                            u_light,
+                            u.choice,
+                            u.light,
                             DirectStrategy::Light,
                             rng,
                         ),
-                        None => sample_one_light(
-                            scene,
-                            &ctx.direct_lights,
-                            &si,
-                            &bsdf.view(),
-                            u_choice,
-                            u_light,
-                            u_scatter,
-                        ),
+                        None => surface_direct(scene, lights, &si, &bsdf, ends, &u),
                     };
-                let is_diffuse = bsdf.num_components(DIFFUSE | REFLECTION | TRANSMISSION) > 0;
-                let is_glossy = bsdf.num_components(GLOSSY | REFLECTION | TRANSMISSION) > 0;
                 if is_diffuse || (is_glossy && depth == max_depth - 1) {
                     let start = scratch.lobes.len() as u32;
                     scratch.lobes.extend_from_slice(bsdf.lobes());
@@ -257,6 +260,13 @@ pub fn trace_tile(
                         break;
                     }
                     specular_bounce = bs.is_specular();
+                    // Outside media the BSDF half of this vertex's direct lighting is the
+                    // continuation itself (see `surface_direct`).
+                    prev = (rng.is_none() && !specular_bounce).then_some(PrevVertex {
+                        p: si.p,
+                        n: bsdf.geo.frame.z,
+                        pdf: bs.pdf,
+                    });
                     beta = beta * bs.f * (bs.wi.abs_dot(bsdf.geo.frame.z) / bs.pdf);
                     let lum = beta.luminance();
                     if lum < 0.25 {
@@ -283,6 +293,45 @@ pub fn trace_tile(
         }
     }
     out
+}
+
+/// The sample values of one vertex's direct lighting.
+struct DirectSamples {
+    choice: f32,
+    light: [f32; 2],
+    scatter: [f32; 2],
+}
+
+/// Direct lighting at a surface vertex outside media. Where the path `ends` (a visible point,
+/// or the last depth) both halves of MIS are sampled here ([`sample_one_light`]); where it goes
+/// on, only the light sample is, weighted against the continuation's density, and the
+/// continuation's own BSDF sample is the other half (emission it finds is weighted by
+/// [`found_emission`]): the same estimate in expectation, for one ray fewer per vertex.
+fn surface_direct(
+    scene: &crate::scene::Scene,
+    lights: &crate::lights::sampler::LightSampler,
+    si: &crate::shapes::SurfaceInteraction,
+    bsdf: &crate::bsdf::Bsdf,
+    ends: bool,
+    u: &DirectSamples,
+) -> Rgb {
+    if ends {
+        sample_one_light(
+            scene,
+            lights,
+            si,
+            &bsdf.view(),
+            u.choice,
+            u.light,
+            u.scatter,
+        )
+    } else if bsdf.num_components(crate::bsdf::ALL & !crate::bsdf::SPECULAR) > 0
+        && !scene.lights.is_empty()
+    {
+        light_sample_mis(scene, lights, si, &bsdf.view(), u.choice, u.light, Mis)
+    } else {
+        Rgb::BLACK
+    }
 }
 
 /// The media's random numbers for pixel (px, py) in `iteration` (their count is unbounded,
