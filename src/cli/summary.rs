@@ -32,6 +32,16 @@ fn secs(d: Duration) -> f64 {
     d.as_secs_f64()
 }
 
+/// Photons per second of photon-pass time, or "no time" when the pass took under a
+/// millisecond in all (no visible point to trace photons for), where a rate means nothing.
+fn photon_rate(photons: u64, t: Duration) -> String {
+    if t.as_secs_f64() < 1e-3 {
+        "no time".into()
+    } else {
+        format!("{:.2} M/s", photons as f64 / t.as_secs_f64() / 1e6)
+    }
+}
+
 fn print_sppm(r: &RenderReport) {
     let t = &r.times;
     eprintln!(
@@ -45,9 +55,9 @@ fn print_sppm(r: &RenderReport) {
         secs(t.write)
     );
     eprintln!(
-        "  {} photons traced ({:.2} M/s in the photon pass), {} visible points, {:.2} grid cells per visible point",
+        "  {} photons traced ({} in the photon pass), {} visible points, {:.2} grid cells per visible point",
         r.photons_emitted,
-        r.photons_emitted as f64 / secs(t.photons).max(1e-9) / 1e6,
+        photon_rate(r.photons_emitted, t.photons),
         r.visible_points,
         r.cells_per_visible_point,
     );
@@ -105,5 +115,16 @@ pub fn print_convergence(reference: &Path, points: &[ConvergencePoint]) {
             p.iteration,
             p.seconds
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn photon_rate_needs_time_to_mean_something() {
+        assert_eq!(photon_rate(2_000_000, Duration::from_secs(2)), "1.00 M/s");
+        assert_eq!(photon_rate(64_000, Duration::from_micros(10)), "no time");
     }
 }
