@@ -315,22 +315,17 @@ fn surface_direct(
     ends: bool,
     u: &DirectSamples,
 ) -> Rgb {
-    if ends {
-        sample_one_light(
-            scene,
-            lights,
-            si,
-            &bsdf.view(),
-            u.choice,
-            u.light,
-            u.scatter,
-        )
-    } else if bsdf.num_components(crate::bsdf::ALL & !crate::bsdf::SPECULAR) > 0
-        && !scene.lights.is_empty()
+    // Purely specular scattering sees no light directly (the path finds it).
+    if bsdf.num_components(crate::bsdf::ALL & !crate::bsdf::SPECULAR) == 0
+        || scene.lights.is_empty()
     {
-        light_sample_mis(scene, lights, si, &bsdf.view(), u.choice, u.light, Mis)
+        return Rgb::BLACK;
+    }
+    let view = bsdf.view();
+    if ends {
+        sample_one_light(scene, lights, si, &view, u.choice, u.light, u.scatter)
     } else {
-        Rgb::BLACK
+        light_sample_mis(scene, lights, si, &view, u.choice, u.light, Mis)
     }
 }
 
