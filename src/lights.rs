@@ -50,6 +50,12 @@ pub struct EnvMap {
     /// texels, row-major, top row (θ = 0) first
     pub texels: Vec<Rgb>,
     distrib: Distribution2D,
+    /// the radiance of every direction when all texels are equal (`"rgb L"` without a map):
+    /// such a map is sampled uniformly over the sphere, which is exact for it, instead of by
+    /// its lat-long distribution, which would put as many samples on a sliver of sky at a
+    /// pole as on a band of the same height at the horizon (and costs an `atan2` and an
+    /// `acos` per density)
+    constant: Option<Rgb>,
 }
 
 impl EnvMap {
@@ -62,12 +68,64 @@ impl EnvMap {
                 f[v * width + u] = texels[v * width + u].luminance().max(0.0) * sin_theta;
             }
         }
+        let constant = texels
+            .split_first()
+            .and_then(|(&t0, rest)| rest.iter().all(|t| *t == t0).then_some(t0));
         EnvMap {
             width,
             height,
             distrib: Distribution2D::new(&f, width, height),
             texels,
+            constant,
         }
+    }
+
+    /// A direction in the map's own space for `u`, with its radiance and its solid-angle
+    /// density (None where the density is zero).
+    #[inline]
+    fn sample_dir(&self, u: [f32; 2]) -> Option<(Vec3, Rgb, f32)> {
+        if let Some(c) = self.constant {
+            return Some((uniform_sample_sphere(u), c, INV_4PI));
+        }
+        let (uv, map_pdf) = self.distrib.sample_continuous(u);
+        if map_pdf == 0.0 {
+            return None;
+        }
+        let theta = uv[1] * PI;
+        let phi = uv[0] * 2.0 * PI;
+        let (st, ct) = theta.sin_cos();
+        if st == 0.0 {
+            return None;
+        }
+        let w = spherical_direction(st, ct, phi);
+        Some((w, self.lookup(uv[0], uv[1]), map_pdf / (2.0 * PI * PI * st)))
+    }
+
+    /// The solid-angle density with which [`Self::sample_dir`] picks the unit direction `w`
+    /// (map space).
+    #[inline]
+    fn pdf_dir(&self, w: Vec3) -> f32 {
+        if self.constant.is_some() {
+            return INV_4PI;
+        }
+        let theta = spherical_theta(w);
+        let st = theta.sin();
+        if st == 0.0 {
+            return 0.0;
+        }
+        self.distrib
+            .pdf([spherical_phi(w) / (2.0 * PI), theta / PI])
+            / (2.0 * PI * PI * st)
+    }
+
+    /// Radiance from the map-space direction `d` (any length).
+    #[inline]
+    fn radiance(&self, d: Vec3) -> Rgb {
+        if let Some(c) = self.constant {
+            return c;
+        }
+        let w = d.normalize();
+        self.lookup(spherical_phi(w) / (2.0 * PI), spherical_theta(w) / PI)
     }
 
     /// Bilinear lookup at (u, v) ∈ [0,1]² (u wraps, v clamps).
@@ -475,10 +533,7 @@ impl Light {
     #[inline]
     pub fn le(&self, ray: &Ray) -> Rgb {
         match self {
-            Light::Infinite { map, to_light, .. } => {
-                let w = to_light.vector(ray.d).normalize();
-                map.lookup(spherical_phi(w) / (2.0 * PI), spherical_theta(w) / PI)
-            }
+            Light::Infinite { map, to_light, .. } => map.radiance(to_light.vector(ray.d)),
             _ => Rgb::BLACK,
         }
     }
@@ -722,23 +777,12 @@ impl Light {
                 radius,
                 ..
             } => {
-                let (uv, map_pdf) = map.distrib.sample_continuous(u);
-                if map_pdf == 0.0 {
-                    return None;
-                }
-                let theta = uv[1] * PI;
-                let phi = uv[0] * 2.0 * PI;
-                let (st, ct) = theta.sin_cos();
-                if st == 0.0 {
-                    return None;
-                }
-                let wi = to_world
-                    .vector(spherical_direction(st, ct, phi))
-                    .normalize();
+                let (w, li, pdf) = map.sample_dir(u)?;
+                let wi = to_world.vector(w).normalize();
                 Some(LiSample {
                     wi,
-                    li: map.lookup(uv[0], uv[1]),
-                    pdf: map_pdf / (2.0 * PI * PI * st),
+                    li,
+                    pdf,
                     p: ref_p + wi * (2.0 * radius),
                     p_error: Vec3::ZERO,
                     n: Vec3::ZERO,
@@ -795,15 +839,7 @@ impl Light {
     /// Solid-angle density of [`Self::sample_li`] for direction `wi` (infinite light).
     pub fn pdf_li_dir(&self, wi: Vec3) -> f32 {
         match self {
-            Light::Infinite { map, to_light, .. } => {
-                let w = to_light.vector(wi).normalize();
-                let theta = spherical_theta(w);
-                let st = theta.sin();
-                if st == 0.0 {
-                    return 0.0;
-                }
-                map.distrib.pdf([spherical_phi(w) / (2.0 * PI), theta / PI]) / (2.0 * PI * PI * st)
-            }
+            Light::Infinite { map, to_light, .. } => map.pdf_dir(to_light.vector(wi).normalize()),
             _ => 0.0,
         }
     }
@@ -922,19 +958,8 @@ impl Light {
                 radius,
                 ..
             } => {
-                let (uv, map_pdf) = map.distrib.sample_continuous(u1);
-                if map_pdf == 0.0 {
-                    return None;
-                }
-                let theta = uv[1] * PI;
-                let phi = uv[0] * 2.0 * PI;
-                let (st, ct) = theta.sin_cos();
-                if st == 0.0 {
-                    return None;
-                }
-                let d = -to_world
-                    .vector(spherical_direction(st, ct, phi))
-                    .normalize();
+                let (w, le, pdf_dir) = map.sample_dir(u1)?;
+                let d = -to_world.vector(w).normalize();
                 let (v1, v2) = coordinate_system(-d);
                 let cd = concentric_sample_disk(u2);
                 let p_disk = *center + (v1 * cd.x + v2 * cd.y) * *radius;
@@ -942,8 +967,8 @@ impl Light {
                     ray: Ray::new(p_disk - d * *radius, d, f32::INFINITY),
                     n: d,
                     pdf_pos: 1.0 / (PI * radius * radius),
-                    pdf_dir: map_pdf / (2.0 * PI * PI * st),
-                    le: map.lookup(uv[0], uv[1]),
+                    pdf_dir,
+                    le,
                 })
             }
         }

@@ -356,3 +356,34 @@ fn spot_falloff_shape() {
     let mid = at(25.0);
     assert!(mid > 0.0 && mid < 2.0);
 }
+
+#[test]
+fn a_constant_environment_is_sampled_uniformly_over_the_sphere() {
+    // Any map whose texels are all equal is constant, whatever its size.
+    let c = rgb(0.3, 0.4, 0.5);
+    let to_world = Transform::rotate(25.0, [0.0, 1.0, 1.0]).unwrap();
+    let g = geometry();
+    for (w, h) in [(1, 1), (8, 4)] {
+        let light = Light::infinite(to_world, EnvMap::new(w, h, vec![c; w * h]));
+        let mut rng = Rng::new(5);
+        let (n, mut caps, mut sum) = (200_000, 0u32, Vec3::ZERO);
+        for _ in 0..n {
+            let s = light.sample_li(&g, Vec3::ZERO, rng.uniform2()).unwrap();
+            assert_eq!(s.pdf, INV_4PI);
+            assert_eq!(light.pdf_li_dir(s.wi), INV_4PI);
+            assert_eq!(s.li, c);
+            assert_eq!(light.le(&Ray::new(Vec3::ZERO, s.wi, f32::INFINITY)), c);
+            // The caps |cos θ| > 0.9 (in the light's frame) hold 10% of the sphere's area.
+            let local = to_world.inverse().vector(s.wi);
+            caps += u32::from(local.z.abs() > 0.9);
+            sum += s.wi;
+        }
+        let share = caps as f64 / n as f64;
+        // Binomial standard error sqrt(0.1 · 0.9 / n) ≈ 0.00067.
+        assert!((share - 0.1).abs() < 0.004, "{w}x{h}: cap share {share}");
+        assert!(
+            (sum / n as f32).length() < 0.01,
+            "{w}x{h}: mean direction {sum:?}"
+        );
+    }
+}
