@@ -1041,10 +1041,17 @@ impl BsdfRef<'_> {
         }
         if s.flags & SPECULAR == 0 {
             let side = self.side(wo_w, wi_w, wo, s.wi);
+            // A simple lobe's sample carries its own value at wi already (computed by its
+            // `f`); composite models return theirs by another route.
+            let reuse = !lobe.is_composite();
             f = Rgb::BLACK;
-            for l in self.lobes {
+            for (i, l) in self.lobes.iter().enumerate() {
                 if l.matches(flags) && side.admits(l) {
-                    f += l.f(wo, s.wi, self.mode);
+                    f += if i == ci && reuse {
+                        s.f
+                    } else {
+                        l.f(wo, s.wi, self.mode)
+                    };
                 }
             }
         }
