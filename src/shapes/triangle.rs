@@ -96,19 +96,27 @@ impl TriangleMesh {
     /// Orients the unit winding normal `n` of triangle `i`: towards the interpolated shading
     /// normal when the mesh has normals, else flipped by reverse orientation / handedness.
     #[inline]
-    fn orient(&self, mut n: Vec3, i: usize, b: [f32; 3]) -> Vec3 {
-        if let Some(ns) = &self.n {
-            let [a, bb, c] = self.tri(i);
-            let nsi = ns[a] * b[0] + ns[bb] * b[1] + ns[c] * b[2];
-            if nsi.length_squared() > 0.0 {
-                n = n.face_forward(nsi);
-            } else if self.flip_normals {
-                n = -n;
-            }
-        } else if self.flip_normals {
-            n = -n;
+    fn orient(&self, n: Vec3, i: usize, b: [f32; 3]) -> Vec3 {
+        self.orient_by(n, self.interpolated_normal(i, b))
+    }
+
+    /// The vertex normals of triangle `i` interpolated at barycentrics `b` (not normalised),
+    /// if the mesh has normals.
+    #[inline(always)]
+    fn interpolated_normal(&self, i: usize, b: [f32; 3]) -> Option<Vec3> {
+        let ns = self.n.as_ref()?;
+        let [a, bb, c] = self.tri(i);
+        Some(ns[a] * b[0] + ns[bb] * b[1] + ns[c] * b[2])
+    }
+
+    /// [`Self::orient`] given the interpolated vertex normal.
+    #[inline(always)]
+    fn orient_by(&self, n: Vec3, interpolated: Option<Vec3>) -> Vec3 {
+        match interpolated {
+            Some(nsi) if nsi.length_squared() > 0.0 => n.face_forward(nsi),
+            _ if self.flip_normals => -n,
+            _ => n,
         }
-        n
     }
 
     /// Full surface interaction for a hit on triangle `i` at barycentrics (b0, b1, b2).
@@ -140,15 +148,15 @@ impl TriangleMesh {
             uv0.x * b[0] + uv1.x * b[1] + uv2.x * b[2],
             uv0.y * b[0] + uv1.y * b[1] + uv2.y * b[2],
         );
-        let n = self.orient(ng_raw, i, b);
+        let interpolated = self.interpolated_normal(i, b);
+        let n = self.orient_by(ng_raw, interpolated);
 
         // Shading geometry.
         let [ia, ib, ic] = self.tri(i);
         let mut ns = n;
         let mut dndu = Vec3::ZERO;
         let mut dndv = Vec3::ZERO;
-        if let Some(nn) = &self.n {
-            let v = nn[ia] * b[0] + nn[ib] * b[1] + nn[ic] * b[2];
+        if let (Some(nn), Some(v)) = (&self.n, interpolated) {
             if v.length_squared() > 0.0 {
                 ns = v.normalize();
             }
