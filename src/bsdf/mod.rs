@@ -240,6 +240,26 @@ impl ExtModel {
     }
 }
 
+/// A sampled direction whose value and density may still be pending (see [`BsdfRef::draw`]).
+#[derive(Clone, Copy, Debug)]
+pub struct DrawnSample {
+    /// world-space incident direction (that of the finished sample)
+    pub wi: Vec3,
+    /// flags of the lobe that was sampled
+    pub flags: u8,
+    wo: Vec3,
+    ci: u32,
+    matching: u32,
+    draw: Draw,
+}
+
+impl DrawnSample {
+    /// True when the sampled lobe is a delta.
+    pub fn is_specular(&self) -> bool {
+        self.flags & SPECULAR != 0
+    }
+}
+
 /// A sampled direction.
 #[derive(Clone, Copy, Debug)]
 pub struct BsdfSample {
@@ -260,11 +280,29 @@ impl BsdfSample {
     }
 }
 
+#[derive(Clone, Copy, Debug)]
 struct LocalSample {
     f: Rgb,
     wi: Vec3,
     pdf: f32,
     flags: u8,
+}
+
+/// A lobe's sampled direction (see [`Lobe::draw`]): with its value and density, or with them
+/// still to be computed (`wh`: the microfacet normal, for lobes whose density needs it).
+#[derive(Clone, Copy, Debug)]
+enum Draw {
+    Done(LocalSample),
+    Pending { wi: Vec3, wh: Vec3 },
+}
+
+impl Draw {
+    fn wi(&self) -> Vec3 {
+        match self {
+            Draw::Done(s) => s.wi,
+            Draw::Pending { wi, .. } => *wi,
+        }
+    }
 }
 
 impl Lobe {
@@ -557,10 +595,39 @@ impl Lobe {
         }
     }
 
-    fn sample(&self, wo: Vec3, u: [f32; 2], mode: TransportMode) -> Option<LocalSample> {
-        if let Some(m) = self.ext_model(mode) {
-            return m.sample(wo, u);
+    /// The value and density of a drawn direction (what [`Self::draw`] left pending).
+    #[inline]
+    fn settle(&self, wo: Vec3, d: Draw, mode: TransportMode) -> LocalSample {
+        let (wi, wh) = match d {
+            Draw::Done(s) => return s,
+            Draw::Pending { wi, wh } => (wi, wh),
+        };
+        let pdf = match *self {
+            Lobe::Lambertian { .. }
+            | Lobe::OrenNayar { .. }
+            | Lobe::SubsurfaceExit { .. }
+            | Lobe::LambertianTransmission { .. } => cosine_hemisphere_pdf(wi.z.abs()),
+            Lobe::MicrofacetReflection { distrib, .. } => distrib.pdf(wo, wh) / (4.0 * wo.dot(wh)),
+            _ => self.pdf(wo, wi),
+        };
+        LocalSample {
+            f: self.f(wo, wi, mode),
+            wi,
+            pdf,
+            flags: self.flags(),
         }
+    }
+
+    /// A sampled direction: complete for specular lobes and composite models, whose value
+    /// comes with the direction; pending for the others, whose value and density
+    /// [`Self::settle`] computes (so that a caller can first see whether the direction
+    /// matters at all).
+    fn draw(&self, wo: Vec3, u: [f32; 2], mode: TransportMode) -> Option<Draw> {
+        if let Some(m) = self.ext_model(mode) {
+            return m.sample(wo, u).map(Draw::Done);
+        }
+        let pending = |wi: Vec3| Some(Draw::Pending { wi, wh: Vec3::ZERO });
+        let done = |s: LocalSample| Some(Draw::Done(s));
         match *self {
             Lobe::Disney(_) | Lobe::Hair { .. } | Lobe::Fourier { .. } => None,
             Lobe::Lambertian { .. } | Lobe::OrenNayar { .. } | Lobe::SubsurfaceExit { .. } => {
@@ -568,24 +635,14 @@ impl Lobe {
                 if wo.z < 0.0 {
                     wi.z = -wi.z;
                 }
-                Some(LocalSample {
-                    f: self.f(wo, wi, mode),
-                    wi,
-                    pdf: cosine_hemisphere_pdf(wi.z.abs()),
-                    flags: self.flags(),
-                })
+                pending(wi)
             }
             Lobe::LambertianTransmission { .. } => {
                 let mut wi = cosine_sample_hemisphere(u);
                 if wo.z > 0.0 {
                     wi.z = -wi.z;
                 }
-                Some(LocalSample {
-                    f: self.f(wo, wi, mode),
-                    wi,
-                    pdf: cosine_hemisphere_pdf(wi.z.abs()),
-                    flags: self.flags(),
-                })
+                pending(wi)
             }
             Lobe::SpecularReflection { r, fresnel } => {
                 let wi = vec3(-wo.x, -wo.y, wo.z);
@@ -593,7 +650,7 @@ impl Lobe {
                 if c == 0.0 {
                     return None;
                 }
-                Some(LocalSample {
+                done(LocalSample {
                     f: fresnel.evaluate(cos_theta(wi)) * r / c,
                     wi,
                     pdf: 1.0,
@@ -602,7 +659,7 @@ impl Lobe {
             }
             Lobe::SpecularTransmission { t, eta_a, eta_b } => {
                 let (wi, ft) = specular_refract(wo, t, eta_a, eta_b, mode)?;
-                Some(LocalSample {
+                done(LocalSample {
                     f: ft,
                     wi,
                     pdf: 1.0,
@@ -617,7 +674,7 @@ impl Lobe {
                     if c == 0.0 {
                         return None;
                     }
-                    Some(LocalSample {
+                    done(LocalSample {
                         f: r * (f / c),
                         wi,
                         pdf: f,
@@ -626,7 +683,7 @@ impl Lobe {
                 } else {
                     // specular_refract includes (1 − F); the pdf of this branch is 1 − F too.
                     let (wi, ft) = specular_refract(wo, t, eta_a, eta_b, mode)?;
-                    Some(LocalSample {
+                    done(LocalSample {
                         f: ft,
                         wi,
                         pdf: 1.0 - f,
@@ -646,13 +703,7 @@ impl Lobe {
                 if !same_hemisphere(wo, wi) {
                     return None;
                 }
-                let pdf = distrib.pdf(wo, wh) / (4.0 * wo.dot(wh));
-                Some(LocalSample {
-                    f: self.f(wo, wi, mode),
-                    wi,
-                    pdf,
-                    flags: self.flags(),
-                })
+                Some(Draw::Pending { wi, wh })
             }
             Lobe::FresnelBlend { distrib, .. } => {
                 let wi = if u[0] < 0.5 {
@@ -671,12 +722,7 @@ impl Lobe {
                     }
                     wi
                 };
-                Some(LocalSample {
-                    f: self.f(wo, wi, mode),
-                    wi,
-                    pdf: self.pdf(wo, wi),
-                    flags: self.flags(),
-                })
+                pending(wi)
             }
             Lobe::MicrofacetTransmission {
                 distrib,
@@ -697,12 +743,7 @@ impl Lobe {
                     eta_b / eta_a
                 };
                 let wi = refract(wo, wh, eta)?;
-                Some(LocalSample {
-                    f: self.f(wo, wi, mode),
-                    wi,
-                    pdf: self.pdf(wo, wi),
-                    flags: self.flags(),
-                })
+                pending(wi)
             }
         }
     }
@@ -1002,6 +1043,15 @@ impl BsdfRef<'_> {
     /// Sample an incident direction for outgoing `wo_w` with the 2-D sample `u`
     /// (u[0] also chooses the lobe, then is remapped).
     pub fn sample_f(&self, wo_w: Vec3, u: [f32; 2], flags: u8) -> Option<BsdfSample> {
+        let d = self.draw(wo_w, u, flags)?;
+        self.settle(wo_w, d, flags)
+    }
+
+    /// The first half of [`Self::sample_f`]: the lobe and the direction, with the value and
+    /// the density left to [`Self::settle`] where they can be (a caller that only needs them
+    /// when the direction reaches something skips them otherwise; the result is the same).
+    #[inline]
+    pub fn draw(&self, wo_w: Vec3, u: [f32; 2], flags: u8) -> Option<DrawnSample> {
         let matching = self.num_components(flags);
         if matching == 0 {
             return None;
@@ -1022,11 +1072,32 @@ impl BsdfRef<'_> {
         if wo.z == 0.0 {
             return None;
         }
-        let s = lobe.sample(wo, u_remapped, self.mode)?;
+        let draw = lobe.draw(wo, u_remapped, self.mode)?;
+        let flags_sampled = match &draw {
+            Draw::Done(s) => s.flags,
+            Draw::Pending { .. } => lobe.flags(),
+        };
+        Some(DrawnSample {
+            wi: fr.to_world(draw.wi()),
+            flags: flags_sampled,
+            wo,
+            ci: ci as u32,
+            matching: matching as u32,
+            draw,
+        })
+    }
+
+    /// The second half of [`Self::sample_f`] (see [`Self::draw`]; `wo_w` and `flags` as given
+    /// there).
+    #[inline]
+    pub fn settle(&self, wo_w: Vec3, d: DrawnSample, flags: u8) -> Option<BsdfSample> {
+        let (ci, matching, wo) = (d.ci as usize, d.matching as usize, d.wo);
+        let lobe = self.lobes.get(ci)?;
+        let s = lobe.settle(wo, d.draw, self.mode);
         if s.pdf == 0.0 || !s.pdf.is_finite() {
             return None;
         }
-        let wi_w = fr.to_world(s.wi);
+        let wi_w = d.wi;
         let mut pdf = s.pdf;
         let mut f = s.f;
         if s.flags & SPECULAR == 0 && matching > 1 {

@@ -254,40 +254,68 @@ pub fn estimate_direct(
         }
     }
     if !light.is_delta() {
-        if let Some(bs) = bsdf.sample_f(wo, u_scatter, flags) {
-            let f = bs.f * bs.wi.abs_dot(bsdf.geo.frame.z);
-            if !f.is_black() && bs.pdf > 0.0 {
-                let ray = si.spawn_ray(bs.wi);
-                let w = |light_pdf: f32| {
-                    if bs.is_specular() {
-                        1.0
-                    } else {
-                        power_heuristic(bs.pdf, light_pdf)
-                    }
-                };
-                if light.is_infinite() {
-                    // Only an unoccluded ray sees the environment.
-                    let light_pdf = light.pdf_li_dir(bs.wi);
-                    if light_pdf > 0.0 && !scene.occluded(&ray) {
-                        ld += f * light.le(&ray) * (w(light_pdf) / bs.pdf);
-                    }
-                } else if let Some(lsi) = light.intersect_shape(geo, &ray) {
-                    // The ray reaches this light iff it hits the light's shape and nothing
-                    // lies in between: the same as "the first scene hit is this light",
-                    // for the price of a shadow ray instead of a closest hit.
-                    let light_pdf = light.pdf_li_area(geo, si.p, &lsi);
-                    let li = light.l(lsi.n, -bs.wi);
-                    if light_pdf > 0.0 && !li.is_black() {
-                        let shadow = si.spawn_ray_to_surface(lsi.p, lsi.p_error, lsi.n);
-                        if !scene.occluded(&shadow) {
-                            ld += f * li * (w(light_pdf) / bs.pdf);
-                        }
-                    }
+        ld += bsdf_sample_of_light(scene, light, si, bsdf, u_scatter);
+    }
+    ld
+}
+
+/// The BSDF-sampled half of [`estimate_direct`] for one (non-delta) light. The direction is
+/// drawn first and the BSDF's value and density are computed only for a direction that
+/// reaches the light (most miss a small light: then nothing else is computed).
+fn bsdf_sample_of_light(
+    scene: &Scene,
+    light: &Light,
+    si: &SurfaceInteraction,
+    bsdf: &BsdfRef<'_>,
+    u_scatter: [f32; 2],
+) -> Rgb {
+    let flags = ALL & !SPECULAR;
+    let geo = &scene.geometry;
+    let Some(drawn) = bsdf.draw(si.wo, u_scatter, flags) else {
+        return Rgb::BLACK;
+    };
+    let specular = drawn.is_specular();
+    let ray = si.spawn_ray(drawn.wi);
+    // The sample's f·cos and its weight over its density, once the light is reached.
+    let weighted = |light_pdf: f32| -> Option<(Rgb, f32)> {
+        let bs = bsdf.settle(si.wo, drawn, flags)?;
+        let f = bs.f * bs.wi.abs_dot(bsdf.geo.frame.z);
+        if f.is_black() || bs.pdf <= 0.0 {
+            return None;
+        }
+        let w = if specular {
+            1.0
+        } else {
+            power_heuristic(bs.pdf, light_pdf)
+        };
+        Some((f, w / bs.pdf))
+    };
+    if light.is_infinite() {
+        // Only an unoccluded ray sees the environment.
+        let light_pdf = light.pdf_li_dir(drawn.wi);
+        if light_pdf > 0.0 {
+            if let Some((f, scale)) = weighted(light_pdf) {
+                if !scene.occluded(&ray) {
+                    return f * light.le(&ray) * scale;
+                }
+            }
+        }
+    } else if let Some(lsi) = light.intersect_shape(geo, &ray) {
+        // The ray reaches this light iff it hits the light's shape and nothing lies in
+        // between: the same as "the first scene hit is this light", for the price of a
+        // shadow ray instead of a closest hit.
+        let light_pdf = light.pdf_li_area(geo, si.p, &lsi);
+        let li = light.l(lsi.n, -drawn.wi);
+        if light_pdf > 0.0 && !li.is_black() {
+            if let Some((f, scale)) = weighted(light_pdf) {
+                let shadow = si.spawn_ray_to_surface(lsi.p, lsi.p_error, lsi.n);
+                if !scene.occluded(&shadow) {
+                    return f * li * scale;
                 }
             }
         }
     }
-    ld
+    Rgb::BLACK
 }
 
 /// Build the BSDF at a hit into `out`, for the given transport mode (false: an interface,
