@@ -1,7 +1,9 @@
 //! §4.1 of SPPM.md: the camera pass. One Halton camera sample per pixel per iteration
 //! (the iteration is the pixel's sample index); emission at depth 0 and after specular
-//! bounces; one-light MIS direct lighting at every vertex; a visible point at the first
-//! diffuse vertex (or glossy at the last depth); Russian roulette on the throughput.
+//! bounces; one-light MIS direct lighting at every vertex (where the path goes on, its
+//! BSDF half is the continuation, whose emission is then MIS-weighted); a visible point at
+//! the first diffuse vertex (or glossy at the last depth); Russian roulette on the
+//! throughput.
 
 use super::volume::VolumePoint;
 use super::{PixelState, SppmContext, VisiblePoint};
