@@ -324,6 +324,22 @@ impl Lobe {
         }
     }
 
+    /// A reflection lobe whose dielectric Fresnel factor is zero at every angle (the same η
+    /// on both sides, e.g. `uber` or rough `glass` of index 1, up to rounding): it adds
+    /// nothing, but it would take its share of the BSDF samples (and, in SPPM, end the
+    /// photons that chose it), so a BSDF leaves it out; the image is the same, with less
+    /// noise.
+    #[inline]
+    pub fn reflects_nothing(&self) -> bool {
+        match self {
+            Lobe::SpecularReflection { fresnel, .. }
+            | Lobe::MicrofacetReflection { fresnel, .. } => {
+                matches!(fresnel, Fresnel::Dielectric { eta_i, eta_t } if eta_i == eta_t)
+            }
+            _ => false,
+        }
+    }
+
     /// A model of several lobes evaluated together (their flags are a union).
     #[inline]
     fn is_composite(&self) -> bool {
@@ -843,8 +859,12 @@ impl Bsdf {
         )
     }
 
-    /// Add a lobe (ignored beyond [`MAX_LOBES`]).
+    /// Add a lobe (ignored beyond [`MAX_LOBES`], and when it reflects nothing: see
+    /// [`Lobe::reflects_nothing`]).
     pub fn add(&mut self, lobe: Lobe) {
+        if lobe.reflects_nothing() {
+            return;
+        }
         if (self.n as usize) < MAX_LOBES {
             self.lobes[self.n as usize] = lobe;
             self.n += 1;

@@ -298,3 +298,45 @@ fn reflection_uses_the_geometric_normal_side() {
     // wi is above the shading plane's horizon? No matter: reflect is decided by ng.
     assert_eq!(b.f(wo, wi), Rgb::BLACK);
 }
+
+#[test]
+fn reflection_lobes_of_equal_indices_are_left_out() {
+    // Rough glass of index 1: its reflection lobe reflects nothing, its transmission stays.
+    let same = Fresnel::Dielectric {
+        eta_i: 1.0,
+        eta_t: 1.0,
+    };
+    let distrib = TrowbridgeReitz::new(0.3, 0.3);
+    let lobes = [
+        Lobe::MicrofacetReflection {
+            r: Rgb::WHITE,
+            distrib,
+            fresnel: same,
+        },
+        Lobe::SpecularReflection {
+            r: Rgb::WHITE,
+            fresnel: same,
+        },
+        Lobe::MicrofacetTransmission {
+            t: Rgb::WHITE,
+            distrib,
+            eta_a: 1.0,
+            eta_b: 1.0,
+        },
+    ];
+    assert!(lobes[0].reflects_nothing() && lobes[1].reflects_nothing());
+    assert!(!lobes[2].reflects_nothing());
+    let b = frame_bsdf(&lobes, TransportMode::Radiance);
+    assert_eq!(b.num_components(ALL), 1);
+    assert_eq!(b.num_components(TRANSMISSION | GLOSSY), 1);
+    // Any other index keeps the lobe.
+    let other = Lobe::MicrofacetReflection {
+        r: Rgb::WHITE,
+        distrib,
+        fresnel: Fresnel::Dielectric {
+            eta_i: 1.0,
+            eta_t: 1.5,
+        },
+    };
+    assert!(!other.reflects_nothing());
+}

@@ -45,15 +45,8 @@ impl Uber {
         if !kd.is_black() {
             b.add(Lobe::Lambertian { r: kd });
         }
-        // With η = 1 the dielectric Fresnel term is zero at every angle (up to rounding),
-        // so the two reflection lobes would add nothing but would take half of the BSDF
-        // samples (and, in SPPM, end the photons that chose them). Scenes exported with
-        // `"float index" [1]` are common; leaving the lobes out keeps the image and lowers
-        // its noise.
-        if eta == 1.0 {
-            self.transmission(e, op, eta, b);
-            return;
-        }
+        // Of index 1 (common in exported scenes) the reflection lobes reflect nothing and
+        // `Bsdf::add` leaves them out.
         let dielectric = Fresnel::Dielectric {
             eta_i: 1.0,
             eta_t: eta,
@@ -75,11 +68,6 @@ impl Uber {
                 fresnel: dielectric,
             });
         }
-        self.transmission(e, op, eta, b);
-    }
-
-    /// The `Kt` lobe (specular transmission into a medium of index η).
-    fn transmission(&self, e: &Eval<'_>, op: Rgb, eta: f32, b: &mut Bsdf) {
         let kt = op * e.rgb(self.kt);
         if !kt.is_black() {
             b.add(Lobe::SpecularTransmission {
