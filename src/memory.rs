@@ -25,6 +25,55 @@ pub fn return_large_blocks_to_the_system() {
     }
 }
 
+/// Arrays at least this large are put on huge pages ([`with_capacity_on_huge_pages`]).
+const HUGE_PAGE_MIN_BYTES: usize = 4 << 20;
+
+/// An empty vector with room for `n` items whose memory the kernel is asked to back with
+/// huge (2 MiB) pages when it is first touched, for the arrays that the render reads at
+/// random over and over (the BVH's nodes and triangle packets, the visible-point grid).
+///
+/// With 4 KiB pages a random read of an array of tens of MiB misses the TLB almost every
+/// time (this processor's second-level TLB reaches 8 MiB), and each miss walks the page
+/// table; Embree asks for the same for its BVH. Linux's default transparent huge pages
+/// setting, `madvise`, gives them only to ranges that ask (`MADV_HUGEPAGE`). Only whole
+/// 2 MiB ranges inside the reservation can become huge pages, and only pages touched count
+/// as resident, so the resident size stays that of the items written. Elsewhere, and where
+/// the kernel declines, this is an ordinary `Vec::with_capacity`.
+pub fn with_capacity_on_huge_pages<T>(n: usize) -> Vec<T> {
+    let v = Vec::with_capacity(n);
+    let bytes = n.saturating_mul(std::mem::size_of::<T>());
+    if bytes >= HUGE_PAGE_MIN_BYTES {
+        advise_huge_pages(v.as_ptr() as usize, bytes);
+    }
+    v
+}
+
+/// Asks for huge pages over the whole pages inside `start .. start + len` (an allocation
+/// not yet touched); failures (no transparent huge pages in this kernel) are ignored.
+#[allow(unsafe_code)]
+fn advise_huge_pages(start: usize, len: usize) {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: `sysconf` only reads a constant of the system.
+        let page = match unsafe { libc::sysconf(libc::_SC_PAGESIZE) } {
+            p if p > 0 => p as usize,
+            _ => return,
+        };
+        let first = start.div_ceil(page) * page;
+        let end = (start + len) / page * page;
+        if end > first {
+            // SAFETY: the range lies inside a live allocation that this process owns, and
+            // MADV_HUGEPAGE changes only how the kernel backs it with pages, never its
+            // contents or its mapping (the call cannot invalidate any pointer).
+            unsafe {
+                libc::madvise(first as *mut libc::c_void, end - first, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (start, len);
+}
+
 /// The memory the renderer may use: the machine's physical memory (Linux `MemTotal`), or
 /// 2⁴⁰ bytes where that cannot be read.
 pub fn budget_bytes() -> u64 {
@@ -91,6 +140,69 @@ pub fn try_with<T>(n: usize, what: &str, f: impl FnMut(usize) -> T) -> Result<Ve
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The smaps entry (a block of lines) of the mapping that holds `addr`.
+    #[cfg(target_os = "linux")]
+    fn mapping_of(addr: usize) -> Option<String> {
+        let smaps = std::fs::read_to_string("/proc/self/smaps").ok()?;
+        let mut blocks: Vec<String> = Vec::new();
+        for line in smaps.lines() {
+            let head = line.split_whitespace().next().unwrap_or("");
+            if head.contains('-') && !head.ends_with(':') {
+                blocks.push(String::new());
+            }
+            if let Some(b) = blocks.last_mut() {
+                b.push_str(line);
+                b.push('\n');
+            }
+        }
+        blocks.into_iter().find(|b| {
+            let range = b.split_whitespace().next().unwrap_or("");
+            let mut ends = range
+                .split('-')
+                .map(|x| usize::from_str_radix(x, 16).unwrap_or(0));
+            let (lo, hi) = (ends.next().unwrap_or(0), ends.next().unwrap_or(0));
+            (lo..hi).contains(&addr)
+        })
+    }
+
+    #[test]
+    fn large_arrays_ask_for_huge_pages_and_small_ones_do_not() {
+        let mut big: Vec<u64> = with_capacity_on_huge_pages(4 << 20);
+        assert!(big.capacity() >= 4 << 20);
+        big.extend((0..4u64 << 20).map(|i| i * 3));
+        assert!(big.iter().enumerate().all(|(i, &x)| x == 3 * i as u64));
+        let small: Vec<u64> = with_capacity_on_huge_pages(1000);
+        assert!(small.capacity() >= 1000);
+        #[cfg(target_os = "linux")]
+        {
+            let thp = std::fs::read_to_string("/sys/kernel/mm/transparent_hugepage/enabled");
+            let Ok(mode) = thp else {
+                eprintln!("skipped: this kernel has no transparent huge pages");
+                return;
+            };
+            if mode.contains("[never]") {
+                eprintln!("skipped: transparent huge pages are off ({})", mode.trim());
+                return;
+            }
+            let Some(m) = mapping_of(big.as_ptr() as usize + (16 << 20)) else {
+                eprintln!("skipped: /proc/self/smaps cannot be read");
+                return;
+            };
+            let field = |name: &str| {
+                m.lines()
+                    .find(|l| l.starts_with(name))
+                    .map(|l| l[name.len()..].split_whitespace().collect::<Vec<_>>())
+            };
+            if let Some(v) = field("THPeligible:") {
+                assert_eq!(v, ["1"], "{m}");
+            }
+            if mode.contains("[madvise]") {
+                let flags = field("VmFlags:").unwrap_or_default();
+                assert!(flags.contains(&"hg"), "no MADV_HUGEPAGE flag:\n{m}");
+            }
+        }
+    }
 
     #[test]
     fn requests_beyond_the_machine_are_refused_with_their_size() {

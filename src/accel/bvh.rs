@@ -129,7 +129,7 @@ fn node_area(n: &Node) -> f32 {
 /// node's children and repeatedly opens the interior child of largest area until it has
 /// `W`. Wide nodes are laid out depth first.
 fn widen<const W: usize>(nodes: &[Node]) -> Vec<WideNode<W>> {
-    let mut wide = Vec::with_capacity(nodes.len() / (W - 1) + 1);
+    let mut wide = crate::memory::with_capacity_on_huge_pages(nodes.len() / (W - 1) + 1);
     if nodes.is_empty() {
         return wide;
     }

@@ -217,28 +217,32 @@ impl PrimSet {
         let info: Vec<PrimInfo> = order.iter().map(|&i| prims[i as usize].0).collect();
         drop(prims);
         let mut bvh = bvh;
-        let mut tri4 = Vec::new();
+        let packs = |first: u32, count: u32| {
+            let all = (first..first + count).all(|i| match info[i as usize].shape {
+                ShapeRef::Triangle { mesh, .. } => packable_mesh(geometry, mesh),
+                _ => false,
+            });
+            (count >= 2 && all).then_some(count.div_ceil(4) as usize)
+        };
+        // Counted first, so that the packets are reserved exactly (on huge pages).
+        let n_packets: usize = bvh.leaves_mut().filter_map(|(c, n)| packs(*c, *n)).sum();
+        let mut tri4 = crate::memory::with_capacity_on_huge_pages(n_packets);
         let mut tris: Vec<([Vec3; 3], u32)> = Vec::with_capacity(8);
         for (child, count) in bvh.leaves_mut() {
+            let Some(n) = packs(*child, *count) else {
+                continue;
+            };
             tris.clear();
             for i in *child..*child + *count {
-                match info[i as usize].shape {
-                    ShapeRef::Triangle { mesh, tri } if packable_mesh(geometry, mesh) => {
-                        let m = &geometry.meshes[mesh as usize];
-                        tris.push((m.positions(tri as usize), i));
-                    }
-                    _ => break,
+                if let ShapeRef::Triangle { mesh, tri } = info[i as usize].shape {
+                    tris.push((geometry.meshes[mesh as usize].positions(tri as usize), i));
                 }
             }
-            if tris.len() < 2 || tris.len() != *count as usize {
-                continue;
-            }
             *child = tri4.len() as u32;
-            *count = PACKET_LEAF | tris.len().div_ceil(4) as u32;
+            *count = PACKET_LEAF | n as u32;
             tri4.extend(tris.chunks(4).map(Tri4::pack));
         }
-        // Grown by doubling: up to half of it would be unused for the whole render.
-        tri4.shrink_to_fit();
+        debug_assert_eq!(tri4.len(), n_packets);
         PrimSet { bvh, info, tri4 }
     }
 
