@@ -34,3 +34,10 @@ pub mod textures;
 
 #[cfg(test)]
 pub(crate) mod testutil;
+
+#[cfg(test)]
+pub(crate) mod alloc_count;
+
+#[cfg(test)]
+#[global_allocator]
+static TEST_ALLOCATOR: alloc_count::Counting = alloc_count::Counting;

@@ -23,44 +23,64 @@ impl Distribution1D {
     /// From non-negative bin values (negative and non-finite values count as zero).
     /// An all-zero function samples uniformly.
     pub fn new(f: &[f32]) -> Distribution1D {
-        let n = f.len().max(1);
-        let func: Vec<f32> = if f.is_empty() {
-            vec![0.0]
-        } else {
-            f.iter()
-                .map(|v| if v.is_finite() && *v > 0.0 { *v } else { 0.0 })
-                .collect()
+        let mut d = Distribution1D {
+            func: Vec::new(),
+            cdf: Vec::new(),
+            func_int: 0.0,
+            guide: Vec::new(),
         };
-        let mut cdf = vec![0.0f32; n + 1];
+        d.rebuild(f);
+        d
+    }
+
+    /// Makes this the distribution [`Self::new`] builds from `f`, in the memory it has
+    /// (nothing is allocated when it had as many bins before).
+    pub fn rebuild(&mut self, f: &[f32]) {
+        let n = f.len().max(1);
+        self.func.clear();
+        if f.is_empty() {
+            self.func.push(0.0);
+        } else {
+            self.func.extend(
+                f.iter()
+                    .map(|v| if v.is_finite() && *v > 0.0 { *v } else { 0.0 }),
+            );
+        }
+        self.cdf.clear();
+        self.cdf.resize(n + 1, 0.0);
         let mut acc = 0.0f64;
         for i in 0..n {
-            acc += func[i] as f64 / n as f64;
-            cdf[i + 1] = acc as f32;
+            acc += self.func[i] as f64 / n as f64;
+            self.cdf[i + 1] = acc as f32;
         }
-        let func_int = acc as f32;
-        if func_int == 0.0 {
-            for (i, c) in cdf.iter_mut().enumerate().skip(1) {
+        self.func_int = acc as f32;
+        if self.func_int == 0.0 {
+            for (i, c) in self.cdf.iter_mut().enumerate().skip(1) {
                 *c = i as f32 / n as f32;
             }
         } else {
-            for c in cdf.iter_mut().skip(1) {
+            let func_int = self.func_int;
+            for c in self.cdf.iter_mut().skip(1) {
                 *c /= func_int;
             }
         }
-        cdf[n] = 1.0;
-        let mut d = Distribution1D {
-            func,
-            cdf,
-            func_int,
-            guide: Vec::new(),
-        };
+        self.cdf[n] = 1.0;
+        self.guide.clear();
         if n >= GUIDE_MIN_BINS {
             let cells = n.div_ceil(BINS_PER_GUIDE_CELL);
-            d.guide = (0..=cells)
-                .map(|j| d.search(0, n, j as f32 / cells as f32) as u32)
-                .collect();
+            for j in 0..=cells {
+                let bin = self.search(0, n, j as f32 / cells as f32) as u32;
+                self.guide.push(bin);
+            }
         }
-        d
+    }
+
+    /// Makes this a copy of `o`, in the memory it has.
+    pub fn copy_from(&mut self, o: &Distribution1D) {
+        self.func.clone_from(&o.func);
+        self.cdf.clone_from(&o.cdf);
+        self.func_int = o.func_int;
+        self.guide.clone_from(&o.guide);
     }
 
     /// Number of bins.

@@ -560,6 +560,13 @@ impl DigitPermutations {
         to_unit_f32(permuted_radical_inverse_dispatch(d, self.permutation(d), a))
     }
 
+    /// Builds the permutations of dimensions `0..n` now instead of at their first use.
+    pub fn prepare(&self, n: usize) {
+        for d in 0..n.min(PRIME_TABLE_SIZE) {
+            self.permutation(d);
+        }
+    }
+
     /// The permutation of `0..PRIMES[dim]` for dimension `dim` (wrapping modulo
     /// [`PRIME_TABLE_SIZE`]), ready for [`scrambled_radical_inverse`].
     pub fn get(&self, dim: usize) -> &[u16] {

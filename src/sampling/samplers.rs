@@ -460,6 +460,12 @@ impl HaltonSampler {
         self.spp
     }
 
+    /// Builds the digit permutations of dimensions `0..n` now (they are otherwise built at
+    /// their first use, which allocates), for all clones of this sampler.
+    pub fn prepare_dimensions(&self, n: usize) {
+        self.permutations.prepare(n);
+    }
+
     /// First global index owned by `pixel`: the solution modulo `2^j · 3^k` of g ≡ r2 (mod 2^j),
     /// g ≡ r3 (mod 3^k), where r2 and r3 are the inverse radical inverses of the pixel
     /// coordinates (modulo the scales), as the sum of the two tabulated Chinese remainder terms.

@@ -6,7 +6,7 @@
 //! step, so one that is abandoned half way (Ctrl-C, the time limit) leaves the state exactly
 //! as the iterations before left it.
 
-use super::camera_pass::{self, TileOutput, TileScratch};
+use super::camera_pass::{self, Tile, TileOutput, TileScratch};
 use super::gather::{self, CoveredCells, PhotonBins};
 use super::grid::{GridShape, VisiblePointGrid};
 use super::photon_lights::{LightTally, PhotonLights};
@@ -15,11 +15,10 @@ use super::state::{self, Checkpoint, Pixels};
 use super::update::{self, PixelStats};
 use super::volume::{VolumePhoton, VolumePoint, VolumeState};
 use super::{
-    form_image, split_tiles, DepositMode, LightReport, PixelAtomics, PixelState, RadiusStats,
-    RenderError, RenderOptions, RenderReport, SppmContext, TiledPixels, VisiblePoint,
-    AUTO_RADIUS_PIXELS, GATHER_BATCH, PHOTON_CHUNK,
+    form_image, DepositMode, LightReport, PixelAtomics, PixelState, RadiusStats, RenderError,
+    RenderOptions, RenderReport, SppmContext, TiledPixels, VisiblePoint, AUTO_RADIUS_PIXELS,
+    GATHER_BATCH, PHOTON_CHUNK,
 };
-use crate::bsdf::Lobe;
 use crate::integrators::{fpenv, RadiusSchedule, SppmSettings};
 use crate::memory;
 use crate::sampling::samplers::HaltonSampler;
@@ -68,6 +67,13 @@ pub struct Sppm<'a> {
     photon_lights: PhotonLights,
     covered: CoveredCells,
     totals: PhotonStats,
+    /// this iteration's radii, its photons' light tallies, the photon chunks' results and
+    /// the volume photon events: kept across iterations, so that an iteration allocates
+    /// nothing once the first ones have sized them
+    radii: Vec<f32>,
+    tally: LightTally,
+    chunks: Vec<PhotonChunk>,
+    events: Vec<VolumePhoton>,
     /// the global schedule's fixed-point sums of the iterations' estimates (tile order);
     /// empty under the per-pixel schedule
     sums: Vec<[i128; 3]>,
@@ -79,6 +85,90 @@ pub struct Sppm<'a> {
     pub report: RenderReport,
     /// when the render started
     pub start: Instant,
+}
+
+/// One work chunk's photons: their hits inside the grid, volume events, statistics and
+/// light tallies.
+#[derive(Default)]
+struct PhotonChunk {
+    hits: Vec<gather::PhotonHit>,
+    events: Vec<VolumePhoton>,
+    stats: PhotonStats,
+    tally: LightTally,
+}
+
+impl PhotonChunk {
+    /// Empty again, for `n_lights` lights (keeping the memory).
+    fn reset(&mut self, n_lights: usize) {
+        self.hits.clear();
+        self.events.clear();
+        self.stats = PhotonStats::default();
+        if self.tally.shot.len() == n_lights {
+            self.tally.reset();
+        } else {
+            self.tally = LightTally::new(n_lights);
+        }
+    }
+}
+
+/// `chunks[..n]`, there and emptied for `n_lights` lights.
+fn fresh_chunks(chunks: &mut Vec<PhotonChunk>, n: usize, n_lights: usize) -> &mut [PhotonChunk] {
+    if chunks.len() < n {
+        chunks.resize_with(n, PhotonChunk::default);
+    }
+    for c in &mut chunks[..n] {
+        c.reset(n_lights);
+    }
+    &mut chunks[..n]
+}
+
+/// Runs `f` on every tile (its index, the tile, its scratch, visible points and volume
+/// points) in parallel, by halving the list of tiles: their pixels are consecutive runs of
+/// `vps` (which starts at pixel `base`), so the slices split without a vector of them.
+/// `None` if some tile's run was abandoned.
+#[allow(clippy::type_complexity)]
+fn for_tiles<F>(
+    tiles: &[Tile],
+    first: usize,
+    base: usize,
+    scratch: &mut [TileScratch],
+    vps: &mut [VisiblePoint],
+    vvp: &mut [VolumePoint],
+    f: &F,
+) -> Option<TileOutput>
+where
+    F: Fn(
+            usize,
+            &Tile,
+            &mut TileScratch,
+            &mut [VisiblePoint],
+            &mut [VolumePoint],
+        ) -> Option<TileOutput>
+        + Sync,
+{
+    match tiles.len() {
+        0 => Some(TileOutput::default()),
+        1 => f(first, &tiles[0], &mut scratch[0], vps, vvp),
+        n => {
+            let m = n / 2;
+            let split = tiles[m].start - base;
+            let (v0, v1) = vps.split_at_mut(split);
+            let (w0, w1) = if vvp.is_empty() {
+                (
+                    <&mut [VolumePoint]>::default(),
+                    <&mut [VolumePoint]>::default(),
+                )
+            } else {
+                vvp.split_at_mut(split)
+            };
+            let (s0, s1) = scratch.split_at_mut(m);
+            let (a, b) = rayon::join(
+                || for_tiles(&tiles[..m], first, base, s0, v0, w0, f),
+                || for_tiles(&tiles[m..], first + m, tiles[m].start, s1, v1, w1, f),
+            );
+            Some(a?.merge(b?))
+        }
+    }
 }
 
 /// Bytes of state per pixel, for the memory check.
@@ -179,6 +269,11 @@ impl<'a> Sppm<'a> {
             scene.film.resolution[0] as i32,
             scene.film.resolution[1] as i32,
         ];
+        let base_sampler = HaltonSampler::new(settings.iterations, res, settings.seed);
+        // The dimensions a surface camera path can reach (a few for the pixel, the lens and
+        // the time; at most 8 per vertex), so that no iteration builds one (beyond 32
+        // vertices the rest are built when first reached).
+        base_sampler.prepare_dimensions(8 + 8 * (settings.max_depth as usize).min(32));
         Ok(Sppm {
             ctx: SppmContext {
                 scene,
@@ -197,7 +292,7 @@ impl<'a> Sppm<'a> {
             atomics,
             accum,
             bins: PhotonBins::default(),
-            base_sampler: HaltonSampler::new(settings.iterations, res, settings.seed),
+            base_sampler,
             // Under the global schedule iterations are independent: no adaptation.
             photon_lights: PhotonLights::new(&scene.lights, settings.adaptive_lights && !global),
             sums,
@@ -208,6 +303,10 @@ impl<'a> Sppm<'a> {
             },
             covered: CoveredCells::default(),
             totals: PhotonStats::default(),
+            radii: Vec::new(),
+            tally: LightTally::new(scene.lights.len()),
+            chunks: Vec::new(),
+            events: Vec::new(),
             report: RenderReport {
                 photons_per_iteration,
                 initial_radius: settings.radius,
@@ -253,8 +352,12 @@ impl<'a> Sppm<'a> {
         if measure {
             self.choose_auto_radius();
         }
-        self.ctx.light_distr = self.photon_lights.distribution().clone();
-        let radii: Vec<f32> = self.pixels.iter().map(|p| p.stats.radius).collect();
+        self.ctx
+            .light_distr
+            .copy_from(self.photon_lights.distribution());
+        let mut radii = std::mem::take(&mut self.radii);
+        radii.clear();
+        radii.extend(self.pixels.iter().map(|p| p.stats.radius));
         let photons = match self.opts.deposit {
             DepositMode::Atomic => self.photon_pass_atomic(iter, &radii, t1, abort),
             DepositMode::Gather => {
@@ -271,12 +374,13 @@ impl<'a> Sppm<'a> {
                 self.photon_pass_gather(iter, shape, &radii, abort)
             }
         };
-        let Some((stats, tally)) = photons else {
+        self.radii = radii;
+        let Some(stats) = photons else {
             return false;
         };
         let t3 = Instant::now();
         self.totals = self.totals.merge(stats);
-        self.photon_lights.update(&tally);
+        self.photon_lights.update(&self.tally);
         self.report.photons_emitted += self.ctx.photons_per_iteration;
         if self.global() {
             self.update_global(tiles);
@@ -291,42 +395,37 @@ impl<'a> Sppm<'a> {
     /// §4.1, parallel over tiles; `None` if abandoned.
     fn camera_pass(&mut self, iter: u32, abort: &Abort<'_>) -> Option<TileOutput> {
         let tiles = &self.layout.tiles;
-        let vp = split_tiles(&mut self.vps, tiles);
         // Without media every tile gets an empty slice of volume points (never touched).
-        let vvp: Vec<&mut [VolumePoint]> = match self.vol.as_mut() {
-            Some(vol) => split_tiles(&mut vol.points, tiles),
-            None => tiles
-                .iter()
-                .map(|_| <&mut [VolumePoint]>::default())
-                .collect(),
+        let vvp: &mut [VolumePoint] = match self.vol.as_mut() {
+            Some(vol) => &mut vol.points,
+            None => &mut [],
         };
         let pixels = &self.pixels;
         let ctx = &self.ctx;
         let base = &self.base_sampler;
-        let out = tiles
-            .par_iter()
-            .zip(self.scratch.par_iter_mut())
-            .zip(vp.into_par_iter().zip(vvp.into_par_iter()))
-            .enumerate()
-            .map(|(ti, ((tile, sc), (v, vv)))| {
-                if abort.now() {
-                    return None;
-                }
-                let mut sampler = base.clone();
-                let p = &pixels[tile.start..tile.start + tile.w * tile.h];
-                Some(camera_pass::trace_tile(
-                    ctx,
-                    iter,
-                    tile,
-                    ti as u32,
-                    &mut sampler,
-                    sc,
-                    p,
-                    v,
-                    vv,
-                ))
-            })
-            .reduce(|| Some(TileOutput::default()), |a, b| Some(a?.merge(b?)))?;
+        let trace = |ti: usize,
+                     tile: &Tile,
+                     sc: &mut TileScratch,
+                     v: &mut [VisiblePoint],
+                     vv: &mut [VolumePoint]| {
+            if abort.now() {
+                return None;
+            }
+            let mut sampler = base.clone();
+            let p = &pixels[tile.start..tile.start + tile.w * tile.h];
+            Some(camera_pass::trace_tile(
+                ctx,
+                iter,
+                tile,
+                ti as u32,
+                &mut sampler,
+                sc,
+                p,
+                v,
+                vv,
+            ))
+        };
+        let out = for_tiles(tiles, 0, 0, &mut self.scratch, &mut self.vps, vvp, &trace)?;
         self.report.visible_points = out.visible_points;
         Some(out)
     }
@@ -359,11 +458,6 @@ impl<'a> Sppm<'a> {
     }
 }
 
-/// The tiles' lobe pools.
-fn lobes(scratch: &[TileScratch]) -> Vec<&[Lobe]> {
-    scratch.iter().map(|s| s.lobes.as_slice()).collect()
-}
-
 impl<'a> Sppm<'a> {
     /// §4.2 and §4.3 as the reference design: a grid of visible points, atomic adds.
     fn photon_pass_atomic(
@@ -372,7 +466,7 @@ impl<'a> Sppm<'a> {
         radii: &[f32],
         t1: Instant,
         abort: &Abort<'_>,
-    ) -> Option<(PhotonStats, LightTally)> {
+    ) -> Option<PhotonStats> {
         let vps = &self.vps;
         self.ctx.grid.build(vps.len(), |i: usize| {
             (!vps[i].beta.is_black()).then(|| (vps[i].p, radii[i]))
@@ -384,33 +478,38 @@ impl<'a> Sppm<'a> {
         }
         let n_lights = self.ctx.scene.lights.len();
         let t2 = Instant::now();
-        let lobes = lobes(&self.scratch);
         let (ctx, atomics, ppi) = (&self.ctx, &self.atomics, self.ctx.photons_per_iteration);
-        let mut total = (PhotonStats::default(), LightTally::new(n_lights));
+        let tiles = &self.scratch;
+        let mut total = PhotonStats::default();
+        self.tally.reset();
         let volume = self.vol.as_ref().is_some_and(|v| v.count() > 0);
-        let mut events = Vec::new();
+        self.events.clear();
         if ctx.grid.entry_count() > 0 || volume {
-            let chunks: Vec<Option<(PhotonStats, LightTally, Vec<VolumePhoton>)>> = (0..ppi
-                .div_ceil(PHOTON_CHUNK as u64))
-                .into_par_iter()
-                .map(|c| {
+            let n = ppi.div_ceil(PHOTON_CHUNK as u64) as usize;
+            let done = fresh_chunks(&mut self.chunks, n, n_lights)
+                .par_iter_mut()
+                .enumerate()
+                .map(|(c, ch)| {
                     if abort.now() {
-                        return None;
+                        return false;
                     }
                     let _flush = fpenv::FlushDenormals::new();
-                    let mut s = PhotonStats::default();
-                    let mut tally = LightTally::new(n_lights);
-                    let mut vev = Vec::new();
-                    let lo = c * PHOTON_CHUNK as u64;
+                    let lo = (c * PHOTON_CHUNK) as u64;
+                    let PhotonChunk {
+                        events: vev,
+                        stats,
+                        tally,
+                        ..
+                    } = ch;
                     for k in lo..(lo + PHOTON_CHUNK as u64).min(ppi) {
                         photon_pass::trace_photon(
                             ctx,
                             iter,
                             k,
-                            &mut s,
-                            &mut tally,
+                            stats,
+                            tally,
                             |p, wi, b, s| {
-                                photon_pass::deposit_atomic(ctx, p, wi, b, vps, &lobes, atomics, s)
+                                photon_pass::deposit_atomic(ctx, p, wi, b, vps, tiles, atomics, s)
                             },
                             |e| {
                                 if volume {
@@ -419,23 +518,23 @@ impl<'a> Sppm<'a> {
                             },
                         );
                     }
-                    Some((s, tally, vev))
+                    true
                 })
-                .collect();
-            for c in chunks {
-                let Some((s, t, v)) = c else {
-                    self.clear_atomics();
-                    return None;
-                };
-                total.0 = total.0.merge(s);
-                total.1.add(&t);
-                events.extend(v);
+                .reduce(|| true, |a, b| a && b);
+            if !done {
+                self.clear_atomics();
+                return None;
+            }
+            for ch in &self.chunks[..n] {
+                total = total.merge(ch.stats);
+                self.tally.add(&ch.tally);
+                self.events.extend_from_slice(&ch.events);
             }
         }
         if let Some(vol) = self.vol.as_mut() {
-            let (checks, deposits) = vol.gather(&events);
-            total.0.checks += checks;
-            total.0.deposits += deposits;
+            let (checks, deposits) = vol.gather(&self.events);
+            total.checks += checks;
+            total.deposits += deposits;
         }
         for (a, acc) in self.atomics.iter().zip(self.accum.iter_mut()) {
             let m = a.m.load(Ordering::Relaxed);
@@ -466,10 +565,10 @@ impl<'a> Sppm<'a> {
         shape: Option<GridShape>,
         radii: &[f32],
         abort: &Abort<'_>,
-    ) -> Option<(PhotonStats, LightTally)> {
+    ) -> Option<PhotonStats> {
         let t2 = Instant::now();
-        let n_lights = self.ctx.scene.lights.len();
-        let mut total = (PhotonStats::default(), LightTally::new(n_lights));
+        let mut total = PhotonStats::default();
+        self.tally.reset();
         let volume = self.vol.as_ref().is_some_and(|v| v.count() > 0);
         // Without surface visible points the surface hits go nowhere (an empty grid).
         let Some(shape) = shape.or_else(|| volume.then(GridShape::empty)) else {
@@ -482,35 +581,33 @@ impl<'a> Sppm<'a> {
         let mut batch_start = 0u64;
         while batch_start < ppi {
             let batch_end = (batch_start + GATHER_BATCH).min(ppi);
-            let Some(chunks) = self.trace_batch(iter, &shape, batch_start, batch_end, abort) else {
+            let Some(n) = self.trace_batch(iter, &shape, batch_start, batch_end, abort) else {
                 self.accum.fill((Rgb::BLACK, 0));
                 return None;
             };
-            let mut hits = Vec::with_capacity(chunks.len());
-            let mut events = Vec::new();
-            for (h, v, s, t) in chunks {
-                total.0 = total.0.merge(s);
-                total.1.add(&t);
-                hits.push(h);
-                events.extend(v);
+            self.events.clear();
+            for ch in &self.chunks[..n] {
+                total = total.merge(ch.stats);
+                self.tally.add(&ch.tally);
+                self.events.extend_from_slice(&ch.events);
             }
             if let Some(vol) = self.vol.as_mut() {
-                let (checks, deposits) = vol.gather(&events);
-                total.0.checks += checks;
-                total.0.deposits += deposits;
+                let (checks, deposits) = vol.gather(&self.events);
+                total.checks += checks;
+                total.deposits += deposits;
             }
-            self.bins.build(&shape, &hits);
-            let lobes = lobes(&self.scratch);
+            let hits = self.chunks[..n].iter().map(|c| c.hits.as_slice());
+            self.bins.build(&shape, hits);
             let g = gather::gather_all(
                 &shape,
                 &self.bins,
                 &self.vps,
-                &lobes,
+                &self.scratch,
                 radii,
                 &mut self.accum,
             );
-            total.0.checks += g.checks;
-            total.0.deposits += g.deposits;
+            total.checks += g.checks;
+            total.deposits += g.deposits;
             if batch_start == 0 && self.report.visible_points > 0 {
                 // Every batch visits the same cells.
                 self.report.cells_per_visible_point =
@@ -522,45 +619,42 @@ impl<'a> Sppm<'a> {
         Some(total)
     }
 
-    /// Photons `lo..hi` of `iter`, traced in parallel chunks; their hits inside the grid.
-    #[allow(clippy::type_complexity)]
+    /// Photons `lo..hi` of `iter`, traced in parallel chunks into `self.chunks`: their hits
+    /// inside the grid. Returns how many chunks there are, `None` if abandoned.
     fn trace_batch(
-        &self,
+        &mut self,
         iter: u32,
         shape: &GridShape,
         lo: u64,
         hi: u64,
         abort: &Abort<'_>,
-    ) -> Option<
-        Vec<(
-            Vec<gather::PhotonHit>,
-            Vec<VolumePhoton>,
-            PhotonStats,
-            LightTally,
-        )>,
-    > {
+    ) -> Option<usize> {
         let (ctx, covered) = (&self.ctx, &self.covered);
         let volume = self.vol.as_ref().is_some_and(|v| v.count() > 0);
         let n_lights = ctx.scene.lights.len();
-        (0..(hi - lo).div_ceil(PHOTON_CHUNK as u64))
-            .into_par_iter()
-            .map(|c| {
+        let n = (hi - lo).div_ceil(PHOTON_CHUNK as u64) as usize;
+        let done = fresh_chunks(&mut self.chunks, n, n_lights)
+            .par_iter_mut()
+            .enumerate()
+            .map(|(c, ch)| {
                 if abort.now() {
-                    return None;
+                    return false;
                 }
                 let _flush = fpenv::FlushDenormals::new();
-                let mut s = PhotonStats::default();
-                let mut tally = LightTally::new(n_lights);
-                let start = lo + c * PHOTON_CHUNK as u64;
-                let mut hits = Vec::with_capacity(PHOTON_CHUNK * 2);
-                let mut vev = Vec::new();
+                let start = lo + (c * PHOTON_CHUNK) as u64;
+                let PhotonChunk {
+                    hits,
+                    events: vev,
+                    stats,
+                    tally,
+                } = ch;
                 for k in start..(start + PHOTON_CHUNK as u64).min(hi) {
                     photon_pass::trace_photon(
                         ctx,
                         iter,
                         k,
-                        &mut s,
-                        &mut tally,
+                        stats,
+                        tally,
                         |p, wi, beta, s| {
                             let (cell, inside) = shape.to_grid(p);
                             if inside {
@@ -576,9 +670,10 @@ impl<'a> Sppm<'a> {
                         },
                     );
                 }
-                Some((hits, vev, s, tally))
+                true
             })
-            .collect()
+            .reduce(|| true, |a, b| a && b);
+        done.then_some(n)
     }
 
     /// §4.4: the radius and flux update, and this iteration's direct light added to the
@@ -843,5 +938,69 @@ impl<'a> Sppm<'a> {
         }
         r.image = image;
         self.report
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::alloc_count;
+    use crate::integrators::IntegratorSettings;
+
+    /// Heap allocations made by `iters` iterations after `warm` warm-up iterations of the
+    /// demo scene, on a pool of two threads of which every allocation is counted.
+    fn allocations_per_iteration(deposit: DepositMode, global: bool) -> f64 {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.pbrt");
+        let scene = crate::scene::load_file_at_resolution(&path, [48, 48]).unwrap();
+        let IntegratorSettings::Sppm(mut settings) = scene.integrator.clone() else {
+            panic!("the demo scene is an SPPM scene");
+        };
+        settings.iterations = 12;
+        settings.photons_per_iteration = 4000;
+        if global {
+            settings.radius_schedule = RadiusSchedule::Global;
+        }
+        let opts = RenderOptions {
+            deposit,
+            quiet: true,
+            ..Default::default()
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .start_handler(|_| alloc_count::count_this_thread(true))
+            .build()
+            .unwrap();
+        let (warm, iters) = (4, 6);
+        pool.install(|| {
+            let mut sppm = Sppm::new(&scene, &settings, &opts).unwrap();
+            let abort = Abort {
+                stop: None,
+                deadline: None,
+            };
+            assert!(sppm.prepare(&abort));
+            for i in 0..warm {
+                assert!(sppm.iterate(i, &abort));
+            }
+            let before = alloc_count::allocations();
+            for i in warm..warm + iters {
+                assert!(sppm.iterate(i, &abort));
+            }
+            (alloc_count::allocations() - before) as f64 / f64::from(iters)
+        })
+    }
+
+    #[test]
+    fn iterations_allocate_nothing() {
+        for (deposit, global) in [
+            (DepositMode::Gather, false),
+            (DepositMode::Atomic, false),
+            (DepositMode::Gather, true),
+        ] {
+            let n = allocations_per_iteration(deposit, global);
+            assert_eq!(
+                n, 0.0,
+                "{deposit:?} (global schedule: {global}): {n} allocations per iteration"
+            );
+        }
     }
 }

@@ -70,12 +70,15 @@ fn bucket_of(hash: u64, shift: u32) -> usize {
 impl PhotonBins {
     /// Bin hits (given as per-chunk vectors, in photon order) by bucket. Returns the number
     /// of hits.
-    pub fn build(&mut self, shape: &GridShape, chunks: &[Vec<PhotonHit>]) -> usize {
+    pub fn build<'h, C>(&mut self, shape: &GridShape, chunks: C) -> usize
+    where
+        C: Iterator<Item = &'h [PhotonHit]> + Clone,
+    {
         let n = shape.hash_size.max(2).next_power_of_two();
         self.shift = 64 - n.trailing_zeros();
         self.offsets.clear();
         self.offsets.resize(n + 1, 0);
-        for c in chunks {
+        for c in chunks.clone() {
             for h in c {
                 let b = self.bucket_index(h.cell);
                 self.offsets[b + 1] += 1;
@@ -320,7 +323,7 @@ pub fn gather_all(
     shape: &GridShape,
     bins: &PhotonBins,
     vps: &[VisiblePoint],
-    lobes: &[&[Lobe]],
+    tiles: &[super::camera_pass::TileScratch],
     radii: &[f32],
     acc: &mut [(Rgb, u32)],
 ) -> PhotonStats {
@@ -331,7 +334,7 @@ pub fn gather_all(
             let vp = &vps[i];
             if !vp.beta.is_black() {
                 let start = vp.lobe_start as usize;
-                let l = &lobes[vp.tile as usize][start..start + vp.lobe_count as usize];
+                let l = &tiles[vp.tile as usize].lobes[start..start + vp.lobe_count as usize];
                 let (phi, m) = gather(shape, bins, vp, l, radii[i], &mut stats);
                 a.0 += phi;
                 a.1 += m;
@@ -395,8 +398,8 @@ mod tests {
             .collect();
         let mut bins = PhotonBins::default();
         // Split into uneven chunks as the photon pass does.
-        let chunks = vec![hits[..777].to_vec(), hits[777..].to_vec()];
-        bins.build(&shape, &chunks);
+        let chunks = [hits[..777].to_vec(), hits[777..].to_vec()];
+        bins.build(&shape, chunks.iter().map(Vec::as_slice));
         for (vp, r) in &vps {
             let lobes: &[Lobe] = if vp.tile == 0 {
                 &lobes_diffuse

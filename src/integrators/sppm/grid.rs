@@ -153,6 +153,8 @@ pub struct VisiblePointGrid {
     /// entries ordered by bucket
     entries: Vec<GridEntry>,
     counts: Vec<AtomicU32>,
+    /// the next free entry of each bucket while filling
+    cursor: Vec<u32>,
 }
 
 /// The spatial hash of §4.2 (unsigned 64-bit arithmetic).
@@ -217,7 +219,9 @@ impl VisiblePointGrid {
         self.entries.clear();
         self.entries.resize(total, GridEntry::default());
         // Fill serially in pixel order (cheap next to the photon pass, and deterministic).
-        let mut cursor: Vec<u32> = self.offsets[..hash_size].to_vec();
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.offsets[..hash_size]);
+        let cursor = &mut self.cursor;
         for i in 0..n_pixels {
             if let Some((p, r)) = points(i) {
                 let entries = &mut self.entries;

@@ -361,17 +361,6 @@ impl TiledPixels {
     }
 }
 
-/// Split `v` into the tiles' contiguous pieces.
-fn split_tiles<'a, T>(mut v: &'a mut [T], tiles: &[Tile]) -> Vec<&'a mut [T]> {
-    let mut out = Vec::with_capacity(tiles.len());
-    for t in tiles {
-        let (a, b) = v.split_at_mut(t.w * t.h);
-        out.push(a);
-        v = b;
-    }
-    out
-}
-
 /// Progress callback: (iteration completed (1-based), total iterations, photons so far, elapsed).
 pub type Progress<'a> = &'a (dyn Fn(u32, u32, u64, Duration) + Sync);
 

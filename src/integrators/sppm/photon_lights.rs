@@ -47,6 +47,14 @@ impl LightTally {
         }
     }
 
+    /// Zero tallies again (the same lights; nothing is allocated).
+    pub fn reset(&mut self) {
+        self.shot.fill(0);
+        self.reached.fill(0);
+        self.emitted.fill(0.0);
+        self.useful.fill(0.0);
+    }
+
     /// Adds another tally (in a fixed order, so that sums do not depend on threads).
     pub fn add(&mut self, o: &LightTally) {
         for (a, b) in self.shot.iter_mut().zip(&o.shot) {
@@ -79,6 +87,10 @@ pub struct PhotonLights {
     distr: Distribution1D,
     /// its probabilities
     probabilities: Vec<f64>,
+    /// the weights of the next distribution, and those scaled to sum to 1 (kept, so that
+    /// following the tallies allocates nothing)
+    weights: Vec<f64>,
+    scaled: Vec<f32>,
 }
 
 fn finite_nonneg(v: f32) -> f64 {
@@ -104,22 +116,28 @@ impl PhotonLights {
             total: LightTally::new(lights.len()),
             distr: Distribution1D::new(&[1.0]),
             probabilities: Vec::new(),
+            weights: Vec::new(),
+            scaled: Vec::new(),
             selection,
             exact,
             adaptive,
         };
-        let w = p.selection.clone();
-        p.set(&w);
+        p.weights.clone_from(&p.selection);
+        p.set();
         p
     }
 
-    fn set(&mut self, weights: &[f64]) {
-        let sum: f64 = weights.iter().sum();
-        let w: Vec<f32> = weights.iter().map(|&v| (v / sum) as f32).collect();
-        self.distr = Distribution1D::new(&w);
-        self.probabilities = (0..w.len())
-            .map(|i| self.distr.discrete_pdf(i) as f64)
-            .collect();
+    /// The distribution of `self.weights`.
+    fn set(&mut self) {
+        let sum: f64 = self.weights.iter().sum();
+        self.scaled.clear();
+        self.scaled
+            .extend(self.weights.iter().map(|&v| (v / sum) as f32));
+        self.distr.rebuild(&self.scaled);
+        self.probabilities.clear();
+        for i in 0..self.scaled.len() {
+            self.probabilities.push(self.distr.discrete_pdf(i) as f64);
+        }
     }
 
     /// True when the distribution follows the tallies.
@@ -146,8 +164,8 @@ impl PhotonLights {
     /// The state of a checkpoint: everything tallied so far (the distribution follows).
     pub fn restore(&mut self, total: LightTally) {
         self.total = total;
-        let w = self.selection.clone();
-        self.set(&w);
+        self.weights.clone_from(&self.selection);
+        self.set();
         self.follow_tallies();
     }
 
@@ -157,27 +175,26 @@ impl PhotonLights {
             return;
         }
         let sel_sum: f64 = self.selection.iter().sum();
-        let useful: Vec<f64> = (0..self.exact.len())
-            .map(|l| {
-                let e = self.total.emitted[l];
-                if e > 0.0 {
-                    self.exact[l] * self.total.useful[l] / e
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let useful_sum: f64 = useful.iter().sum();
+        let useful = |l: usize| {
+            let e = self.total.emitted[l];
+            if e > 0.0 {
+                self.exact[l] * self.total.useful[l] / e
+            } else {
+                0.0
+            }
+        };
+        let useful_sum: f64 = (0..self.exact.len()).map(useful).sum();
         if !(useful_sum > 0.0 && useful_sum.is_finite() && sel_sum > 0.0) {
             return;
         }
-        let w: Vec<f64> = (0..useful.len())
-            .map(|l| {
-                USEFUL_WEIGHT * useful[l] / useful_sum
-                    + (1.0 - USEFUL_WEIGHT) * self.selection[l] / sel_sum
-            })
-            .collect();
-        self.set(&w);
+        let mut weights = std::mem::take(&mut self.weights);
+        weights.clear();
+        weights.extend((0..self.exact.len()).map(|l| {
+            USEFUL_WEIGHT * useful(l) / useful_sum
+                + (1.0 - USEFUL_WEIGHT) * self.selection[l] / sel_sum
+        }));
+        self.weights = weights;
+        self.set();
     }
 }
 

@@ -63,7 +63,7 @@ pub fn deposit_atomic(
     wi: crate::geometry::Vec3,
     beta: Rgb,
     vps: &[VisiblePoint],
-    lobes: &[&[crate::bsdf::Lobe]],
+    tiles: &[super::camera_pass::TileScratch],
     atomics: &[PixelAtomics],
     stats: &mut PhotonStats,
 ) -> bool {
@@ -81,7 +81,7 @@ pub fn deposit_atomic(
         let start = vp.lobe_start as usize;
         let bsdf = BsdfRef {
             geo: &vp.geo,
-            lobes: &lobes[vp.tile as usize][start..start + vp.lobe_count as usize],
+            lobes: &tiles[vp.tile as usize].lobes[start..start + vp.lobe_count as usize],
             mode: TransportMode::Radiance,
         };
         let phi = beta * bsdf.f(vp.wo, wi, ALL);
