@@ -127,12 +127,14 @@ pub fn li(
             continue;
         }
         let wo = si.wo;
-        let u_choice = sampler.get_1d();
-        let u_light = sampler.get_2d();
+        // The light sample's three dimensions are computed only where it is taken (they
+        // are consumed either way, so later dimensions do not move).
         if settings.direct != DirectStrategy::Bsdf
             && bsdf.num_components(crate::bsdf::ALL & !SPECULAR) > 0
             && !scene.lights.is_empty()
         {
+            let u_choice = sampler.get_1d();
+            let u_light = sampler.get_2d();
             let ld = light_sample_mis(
                 scene,
                 lights,
@@ -143,6 +145,8 @@ pub fn li(
                 settings.direct,
             );
             l += beta * ld;
+        } else {
+            sampler.skip(3);
         }
         let Some(bs) = bsdf.sample_f(wo, sampler.get_2d()) else {
             break;

@@ -213,6 +213,13 @@ macro_rules! sampler_methods {
                 self.value_2d(d)
             }
 
+            /// Consumes `n` dimensions without computing them: what follows gets the values
+            /// it would get had they been drawn.
+            #[inline]
+            pub fn skip(&mut self, n: u32) {
+                self.state.take(n);
+            }
+
             /// The film-position sample: the 2-D sample of dimensions 0 and 1, whatever the
             /// dimension counter; afterwards the counter is at least 2.
             #[inline]
@@ -513,6 +520,13 @@ impl HaltonSampler {
         [self.value_1d(d), self.value_1d(d.saturating_add(1))]
     }
 
+    /// Consumes `n` dimensions without computing them: what follows gets the values it
+    /// would get had they been drawn.
+    #[inline]
+    pub fn skip(&mut self, n: u32) {
+        self.state.take(n);
+    }
+
     /// The position inside the pixel (dimensions 0 and 1), whatever the dimension counter;
     /// afterwards the counter is at least 2.
     #[inline]
@@ -709,6 +723,12 @@ impl Sampler {
         dispatch!(self, s => s.get_2d())
     }
 
+    /// Consumes `n` dimensions without computing them.
+    #[inline]
+    pub fn skip(&mut self, n: u32) {
+        dispatch!(self, s => s.skip(n))
+    }
+
     /// The film position sample for this pixel sample: the 2-D sample of dimensions 0 and 1
     /// (callers call it first; if they do not, it still returns dimensions 0 and 1 and moves the
     /// dimension counter to at least 2).
@@ -770,6 +790,29 @@ mod tests {
             ("sobol", SobolSampler::new(spp, [37, 23], 4).into()),
             ("zerotwo", ZeroTwoSampler::new(spp, 5).into()),
         ]
+    }
+
+    #[test]
+    fn skipped_dimensions_leave_later_values_as_if_drawn() {
+        for (name, mut s) in all_samplers(16) {
+            for skip in [1u32, 2, 3, 5] {
+                s.start_pixel_sample([5, 3], 7);
+                s.get_pixel_2d();
+                for _ in 0..skip {
+                    s.get_1d();
+                }
+                let drawn = (s.get_1d(), s.get_2d());
+                s.start_pixel_sample([5, 3], 7);
+                s.get_pixel_2d();
+                s.skip(skip);
+                let skipped = (s.get_1d(), s.get_2d());
+                assert_eq!(drawn, skipped, "{name}, {skip} skipped");
+                // Not a no-op: without the skip the values differ.
+                s.start_pixel_sample([5, 3], 7);
+                s.get_pixel_2d();
+                assert_ne!((s.get_1d(), s.get_2d()), drawn, "{name}, {skip} skipped");
+            }
+        }
     }
 
     /// A fixed mixed sequence of calls for one pixel sample.

@@ -207,12 +207,8 @@ pub fn trace_tile(
                 }
                 let is_diffuse = bsdf.num_components(DIFFUSE | REFLECTION | TRANSMISSION) > 0;
                 let is_glossy = bsdf.num_components(GLOSSY | REFLECTION | TRANSMISSION) > 0;
-                let u = DirectSamples {
-                    choice: sampler.get_1d(),
-                    light: sampler.get_2d(),
-                    scatter: sampler.get_2d(),
-                };
                 let ends = is_diffuse || depth + 1 >= max_depth;
+                let u = DirectSamples::draw(sampler, rng.is_some(), ends, &bsdf, scene);
                 ld += beta
                     * match rng.as_mut() {
                         // In media: a light sample with the transmittance to the light.
@@ -304,6 +300,50 @@ struct DirectSamples {
     scatter: [f32; 2],
 }
 
+impl DirectSamples {
+    /// The five dimensions of a vertex's direct lighting. Only those that the vertex uses
+    /// are computed (the rest are skipped, so every later dimension is the same): none
+    /// where the BSDF is purely specular or the scene has no light, and the BSDF sample only
+    /// where both halves of MIS are sampled here (a surface vertex where the path `ends`).
+    #[inline]
+    fn draw(
+        sampler: &mut HaltonSampler,
+        media: bool,
+        ends: bool,
+        bsdf: &crate::bsdf::Bsdf,
+        scene: &crate::scene::Scene,
+    ) -> DirectSamples {
+        let lit = media || (!sees_no_light(bsdf) && !scene.lights.is_empty());
+        if !lit {
+            sampler.skip(5);
+            return DirectSamples {
+                choice: 0.0,
+                light: [0.0; 2],
+                scatter: [0.0; 2],
+            };
+        }
+        let choice = sampler.get_1d();
+        let light = sampler.get_2d();
+        let scatter = if ends && !media {
+            sampler.get_2d()
+        } else {
+            sampler.skip(2);
+            [0.0; 2]
+        };
+        DirectSamples {
+            choice,
+            light,
+            scatter,
+        }
+    }
+}
+
+/// Purely specular scattering sees no light directly (the path finds it).
+#[inline]
+fn sees_no_light(bsdf: &crate::bsdf::Bsdf) -> bool {
+    bsdf.num_components(crate::bsdf::ALL & !crate::bsdf::SPECULAR) == 0
+}
+
 /// Direct lighting at a surface vertex outside media. Where the path `ends` (a visible point,
 /// or the last depth) both halves of MIS are sampled here ([`sample_one_light`]); where it goes
 /// on, only the light sample is, weighted against the continuation's density, and the
@@ -317,10 +357,7 @@ fn surface_direct(
     ends: bool,
     u: &DirectSamples,
 ) -> Rgb {
-    // Purely specular scattering sees no light directly (the path finds it).
-    if bsdf.num_components(crate::bsdf::ALL & !crate::bsdf::SPECULAR) == 0
-        || scene.lights.is_empty()
-    {
+    if sees_no_light(bsdf) || scene.lights.is_empty() {
         return Rgb::BLACK;
     }
     let view = bsdf.view();
