@@ -276,9 +276,11 @@ pub fn trace_photon(
             break;
         }
         let q = (1.0 - b_new.luminance() / lum).max(0.0);
-        let u_rr = ri(dim);
+        // No sample is below q = 0 (a bounce that keeps the throughput, as a specular one
+        // does): the dimension is consumed without being computed.
+        let stop = q > 0.0 && ri(dim) < q;
         dim += 1;
-        if u_rr < q {
+        if stop {
             break;
         }
         beta = b_new / (1.0 - q);
