@@ -320,6 +320,15 @@ impl<'a> Sppm<'a> {
         !self.sums.is_empty()
     }
 
+    /// Frees the buffers that photon passes reuse, once no more passes will run: the final
+    /// image and its encoding then do not add to them (the memory peak stays that of the
+    /// photon pass).
+    pub fn release_photon_buffers(&mut self) {
+        self.chunks = Vec::new();
+        self.events = Vec::new();
+        self.bins = PhotonBins::default();
+    }
+
     /// Before the first iteration of the global schedule with `--radius auto`: the camera
     /// pass of iteration 0 measures the initial radius (every shard does, so all agree).
     /// False if abandoned.

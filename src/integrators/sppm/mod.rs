@@ -396,6 +396,9 @@ pub fn render(
             }
             let done = sppm.report.iterations;
             let last = done == total || abort.now();
+            if last {
+                sppm.release_photon_buffers();
+            }
             let t = Instant::now();
             image = after_iteration(&mut sppm, scene, settings, opts, last, &mut written)?;
             sppm.report.times.write += t.elapsed();
@@ -412,6 +415,7 @@ pub fn render(
             }
         }
     }
+    sppm.release_photon_buffers();
     let done = sppm.report.iterations;
     if done > 0 && written != Some(done) {
         // Stopped mid-iteration, or resumed from a finished checkpoint.
