@@ -54,6 +54,26 @@ pub struct PrimInfo {
     pub medium: u32,
 }
 
+/// True when a triangle of the packet lies along the ray within (0, t_max) (the exact scalar
+/// test decides the lanes the packet test leaves open).
+#[inline(always)]
+fn packet_occludes(o: Vec3, sh: &RayShear, t_max: f32, pk: &Tri4) -> bool {
+    let h = tri4_intersect(o, sh, t_max, pk);
+    if h.hit != 0 {
+        return true;
+    }
+    let mut m = h.fallback;
+    while m != 0 {
+        let j = m.trailing_zeros() as usize;
+        m &= m - 1;
+        let [p0, p1, p2] = pk.triangle(j);
+        if intersect_triangle(o, sh, t_max, p0, p1, p2).is_some() {
+            return true;
+        }
+    }
+    false
+}
+
 /// A set of primitives with its hierarchy (the scene's top level, or an object definition).
 #[derive(Clone, Debug, Default)]
 pub struct PrimSet {
@@ -510,22 +530,14 @@ impl Geometry {
             .any_hit_leaves(&rb, ray.t_max, |first, count, t_max| {
                 if count & PACKET_LEAF != 0 {
                     let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
-                    return set.tri4[packets].iter().any(|pk| {
-                        let h = tri4_intersect(ray.o, &sh, t_max, pk);
-                        if h.hit != 0 {
+                    // A plain loop over a helper forced inline: as an iterator adaptor the
+                    // packet test was left out of line (2 % more instructions on killeroo).
+                    for pk in &set.tri4[packets] {
+                        if packet_occludes(ray.o, &sh, t_max, pk) {
                             return true;
                         }
-                        let mut m = h.fallback;
-                        while m != 0 {
-                            let j = m.trailing_zeros() as usize;
-                            m &= m - 1;
-                            let [p0, p1, p2] = pk.triangle(j);
-                            if intersect_triangle(ray.o, &sh, t_max, p0, p1, p2).is_some() {
-                                return true;
-                            }
-                        }
-                        false
-                    });
+                    }
+                    return false;
                 }
                 (first..first + count).any(|i| self.occludes_prim(set, i, ray, &sh, t_max, skip))
             })

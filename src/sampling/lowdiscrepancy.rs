@@ -262,7 +262,7 @@ macro_rules! with_table_primes {
 }
 
 /// The table path for dimension `dim < TABLE_DIMS` with its tables `t`.
-#[inline]
+#[inline(always)]
 fn table_dispatch(dim: usize, t: &DigitTable, a: u64, tail: f64) -> f64 {
     macro_rules! arms {
         ($($d:literal => $p:literal),*) => {
