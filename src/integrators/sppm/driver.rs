@@ -534,14 +534,19 @@ impl<'a> Sppm<'a> {
                 self.clear_atomics();
                 return None;
             }
-            for ch in &self.chunks[..n] {
+            for ch in &mut self.chunks[..n] {
                 total = total.merge(ch.stats);
                 self.tally.add(&ch.tally);
-                self.events.extend_from_slice(&ch.events);
+                // Moved, and the chunk's buffer freed: with media the events are the
+                // largest buffer, and two copies of them raised the peak (no media: empty).
+                self.events.extend(std::mem::take(&mut ch.events));
             }
         }
         if let Some(vol) = self.vol.as_mut() {
             let (checks, deposits) = vol.gather(&self.events);
+            // Not kept: with media the events are the largest buffer of all (and media
+            // passes allocate anyway, for the gather's table).
+            self.events = Vec::new();
             total.checks += checks;
             total.deposits += deposits;
         }
@@ -595,13 +600,18 @@ impl<'a> Sppm<'a> {
                 return None;
             };
             self.events.clear();
-            for ch in &self.chunks[..n] {
+            for ch in &mut self.chunks[..n] {
                 total = total.merge(ch.stats);
                 self.tally.add(&ch.tally);
-                self.events.extend_from_slice(&ch.events);
+                // Moved, and the chunk's buffer freed: with media the events are the
+                // largest buffer, and two copies of them raised the peak (no media: empty).
+                self.events.extend(std::mem::take(&mut ch.events));
             }
             if let Some(vol) = self.vol.as_mut() {
                 let (checks, deposits) = vol.gather(&self.events);
+                // Not kept: with media the events are the largest buffer of all (and media
+                // passes allocate anyway, for the gather's table).
+                self.events = Vec::new();
                 total.checks += checks;
                 total.deposits += deposits;
             }
