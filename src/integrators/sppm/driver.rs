@@ -91,7 +91,7 @@ pub struct Sppm<'a> {
 /// light tallies.
 #[derive(Default)]
 struct PhotonChunk {
-    hits: Vec<gather::PhotonHit>,
+    hits: Vec<gather::StagedHit>,
     events: Vec<VolumePhoton>,
     stats: PhotonStats,
     tally: LightTally,
@@ -678,7 +678,7 @@ impl<'a> Sppm<'a> {
                             let (cell, inside) = shape.to_grid(p);
                             if inside {
                                 s.lookups += 1;
-                                hits.push(gather::PhotonHit { p, wi, beta, cell });
+                                hits.push(gather::StagedHit { p, wi, beta });
                             }
                             inside && covered.contains(cell)
                         },

@@ -38,6 +38,19 @@ pub struct PhotonHit {
     pub cell: [i32; 3],
 }
 
+/// A photon hit as the photon pass records it, before binning: its cell is found again from
+/// `p` when it is binned (the same cell; 36 bytes instead of 48 while two copies of the
+/// hits exist).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StagedHit {
+    /// position
+    pub p: Vec3,
+    /// direction towards where the photon came from (−ray.d)
+    pub wi: Vec3,
+    /// photon weight β
+    pub beta: Rgb,
+}
+
 /// Photon hits binned by bucket. Buffers are reused between batches.
 #[derive(Debug, Default)]
 pub struct PhotonBins {
@@ -72,7 +85,7 @@ impl PhotonBins {
     /// of hits.
     pub fn build<'h, C>(&mut self, shape: &GridShape, chunks: C) -> usize
     where
-        C: Iterator<Item = &'h [PhotonHit]> + Clone,
+        C: Iterator<Item = &'h [StagedHit]> + Clone,
     {
         let n = shape.hash_size.max(2).next_power_of_two();
         self.shift = 64 - n.trailing_zeros();
@@ -80,7 +93,7 @@ impl PhotonBins {
         self.offsets.resize(n + 1, 0);
         for c in chunks.clone() {
             for h in c {
-                let b = self.bucket_index(h.cell);
+                let b = self.bucket_index(shape.to_grid(h.p).0);
                 self.offsets[b + 1] += 1;
             }
         }
@@ -99,10 +112,16 @@ impl PhotonBins {
         self.cursor.extend_from_slice(&self.offsets[..n]);
         for c in chunks {
             for h in c {
-                let b = self.bucket_index(h.cell);
+                let cell = shape.to_grid(h.p).0;
+                let b = self.bucket_index(cell);
                 let slot = self.cursor[b] as usize;
                 self.cursor[b] += 1;
-                self.hits[slot] = *h;
+                self.hits[slot] = PhotonHit {
+                    p: h.p,
+                    wi: h.wi,
+                    beta: h.beta,
+                    cell,
+                };
             }
         }
         total
@@ -398,7 +417,15 @@ mod tests {
             .collect();
         let mut bins = PhotonBins::default();
         // Split into uneven chunks as the photon pass does.
-        let chunks = [hits[..777].to_vec(), hits[777..].to_vec()];
+        let staged: Vec<StagedHit> = hits
+            .iter()
+            .map(|h| StagedHit {
+                p: h.p,
+                wi: h.wi,
+                beta: h.beta,
+            })
+            .collect();
+        let chunks = [staged[..777].to_vec(), staged[777..].to_vec()];
         bins.build(&shape, chunks.iter().map(Vec::as_slice));
         for (vp, r) in &vps {
             let lobes: &[Lobe] = if vp.tile == 0 {
