@@ -30,7 +30,7 @@ const HUGE_PAGE_MIN_BYTES: usize = 4 << 20;
 
 /// An empty vector with room for `n` items whose memory the kernel is asked to back with
 /// huge (2 MiB) pages when it is first touched, for the arrays that the render reads at
-/// random over and over (the BVH's nodes and triangle packets, the visible-point grid).
+/// random over and over (the BVH's nodes and triangle packets).
 ///
 /// With 4 KiB pages a random read of an array of tens of MiB misses the TLB almost every
 /// time (this processor's second-level TLB reaches 8 MiB), and each miss walks the page

@@ -208,22 +208,23 @@ pub fn trace_tile(
                 let is_diffuse = bsdf.num_components(DIFFUSE | REFLECTION | TRANSMISSION) > 0;
                 let is_glossy = bsdf.num_components(GLOSSY | REFLECTION | TRANSMISSION) > 0;
                 let ends = is_diffuse || depth + 1 >= max_depth;
-                let u = DirectSamples::draw(sampler, rng.is_some(), ends, &bsdf, scene);
-                ld += beta
-                    * match rng.as_mut() {
-                        // In media: a light sample with the transmittance to the light.
-                        Some(rng) => light_sample_media(
-                            scene,
-                            lights,
-                            &Scatterer::Surface(&si, &bsdf.view()),
-                            medium,
-                            u.choice,
-                            u.light,
-                            DirectStrategy::Light,
-                            rng,
-                        ),
-                        None => surface_direct(scene, lights, &si, &bsdf, ends, &u),
-                    };
+                if let Some(u) = DirectSamples::draw(sampler, rng.is_some(), ends, &bsdf, scene) {
+                    ld += beta
+                        * match rng.as_mut() {
+                            // In media: a light sample with the transmittance to the light.
+                            Some(rng) => light_sample_media(
+                                scene,
+                                lights,
+                                &Scatterer::Surface(&si, &bsdf.view()),
+                                medium,
+                                u.choice,
+                                u.light,
+                                DirectStrategy::Light,
+                                rng,
+                            ),
+                            None => surface_direct(scene, lights, &si, &bsdf, ends, &u),
+                        };
+                }
                 if is_diffuse || (is_glossy && depth == max_depth - 1) {
                     let start = scratch.lobes.len() as u32;
                     scratch.lobes.extend_from_slice(bsdf.lobes());
@@ -301,10 +302,11 @@ struct DirectSamples {
 }
 
 impl DirectSamples {
-    /// The five dimensions of a vertex's direct lighting. Only those that the vertex uses
-    /// are computed (the rest are skipped, so every later dimension is the same): none
-    /// where the BSDF is purely specular or the scene has no light, and the BSDF sample only
-    /// where both halves of MIS are sampled here (a surface vertex where the path `ends`).
+    /// The five dimensions of a vertex's direct lighting, or `None` where outside media
+    /// the vertex sees no light directly (a purely specular BSDF, or no light in the
+    /// scene). Only the dimensions that the vertex uses are computed (the rest are skipped,
+    /// so every later dimension is the same): the BSDF sample only where both halves of MIS
+    /// are sampled here (a surface vertex where the path `ends`).
     #[inline]
     fn draw(
         sampler: &mut HaltonSampler,
@@ -312,15 +314,13 @@ impl DirectSamples {
         ends: bool,
         bsdf: &crate::bsdf::Bsdf,
         scene: &crate::scene::Scene,
-    ) -> DirectSamples {
-        let lit = media || (!sees_no_light(bsdf) && !scene.lights.is_empty());
+    ) -> Option<DirectSamples> {
+        let lit = media
+            || (bsdf.num_components(crate::bsdf::ALL & !crate::bsdf::SPECULAR) > 0
+                && !scene.lights.is_empty());
         if !lit {
             sampler.skip(5);
-            return DirectSamples {
-                choice: 0.0,
-                light: [0.0; 2],
-                scatter: [0.0; 2],
-            };
+            return None;
         }
         let choice = sampler.get_1d();
         let light = sampler.get_2d();
@@ -330,25 +330,20 @@ impl DirectSamples {
             sampler.skip(2);
             [0.0; 2]
         };
-        DirectSamples {
+        Some(DirectSamples {
             choice,
             light,
             scatter,
-        }
+        })
     }
-}
-
-/// Purely specular scattering sees no light directly (the path finds it).
-#[inline]
-fn sees_no_light(bsdf: &crate::bsdf::Bsdf) -> bool {
-    bsdf.num_components(crate::bsdf::ALL & !crate::bsdf::SPECULAR) == 0
 }
 
 /// Direct lighting at a surface vertex outside media. Where the path `ends` (a visible point,
 /// or the last depth) both halves of MIS are sampled here ([`sample_one_light`]); where it goes
 /// on, only the light sample is, weighted against the continuation's density, and the
 /// continuation's own BSDF sample is the other half (emission it finds is weighted by
-/// [`found_emission`]): the same estimate in expectation, for one ray fewer per vertex.
+/// [`found_emission`]): the same estimate in expectation, for one ray fewer per vertex. Only
+/// for a vertex that sees light directly ([`DirectSamples::draw`]).
 fn surface_direct(
     scene: &crate::scene::Scene,
     lights: &crate::lights::sampler::LightSampler,
@@ -357,9 +352,6 @@ fn surface_direct(
     ends: bool,
     u: &DirectSamples,
 ) -> Rgb {
-    if sees_no_light(bsdf) || scene.lights.is_empty() {
-        return Rgb::BLACK;
-    }
     let view = bsdf.view();
     if ends {
         sample_one_light(scene, lights, si, &view, u.choice, u.light, u.scatter)

@@ -67,13 +67,12 @@ pub struct Sppm<'a> {
     photon_lights: PhotonLights,
     covered: CoveredCells,
     totals: PhotonStats,
-    /// this iteration's radii, its photons' light tallies, the photon chunks' results and
-    /// the volume photon events: kept across iterations, so that an iteration allocates
-    /// nothing once the first ones have sized them
+    /// this iteration's radii, its photons' light tallies and the photon chunks' results:
+    /// kept across iterations, so that an iteration allocates nothing once the first ones
+    /// have sized them
     radii: Vec<f32>,
     tally: LightTally,
     chunks: Vec<PhotonChunk>,
-    events: Vec<VolumePhoton>,
     /// the global schedule's fixed-point sums of the iterations' estimates (tile order);
     /// empty under the per-pixel schedule
     sums: Vec<[i128; 3]>,
@@ -124,13 +123,12 @@ fn fresh_chunks(chunks: &mut Vec<PhotonChunk>, n: usize, n_lights: usize) -> &mu
 
 /// Runs `f` on every tile (its index, the tile, its scratch, visible points and volume
 /// points) in parallel, by halving the list of tiles: their pixels are consecutive runs of
-/// `vps` (which starts at pixel `base`), so the slices split without a vector of them.
-/// `None` if some tile's run was abandoned.
+/// `vps` (which starts at the first tile's first pixel), so the slices split without a
+/// vector of them. `None` if some tile's run was abandoned.
 #[allow(clippy::type_complexity)]
 fn for_tiles<F>(
     tiles: &[Tile],
     first: usize,
-    base: usize,
     scratch: &mut [TileScratch],
     vps: &mut [VisiblePoint],
     vvp: &mut [VolumePoint],
@@ -151,7 +149,7 @@ where
         1 => f(first, &tiles[0], &mut scratch[0], vps, vvp),
         n => {
             let m = n / 2;
-            let split = tiles[m].start - base;
+            let split = tiles[m].start - tiles[0].start;
             let (v0, v1) = vps.split_at_mut(split);
             let (w0, w1) = if vvp.is_empty() {
                 (
@@ -163,8 +161,8 @@ where
             };
             let (s0, s1) = scratch.split_at_mut(m);
             let (a, b) = rayon::join(
-                || for_tiles(&tiles[..m], first, base, s0, v0, w0, f),
-                || for_tiles(&tiles[m..], first + m, tiles[m].start, s1, v1, w1, f),
+                || for_tiles(&tiles[..m], first, s0, v0, w0, f),
+                || for_tiles(&tiles[m..], first + m, s1, v1, w1, f),
             );
             Some(a?.merge(b?))
         }
@@ -306,7 +304,6 @@ impl<'a> Sppm<'a> {
             radii: Vec::new(),
             tally: LightTally::new(scene.lights.len()),
             chunks: Vec::new(),
-            events: Vec::new(),
             report: RenderReport {
                 photons_per_iteration,
                 initial_radius: settings.radius,
@@ -325,7 +322,6 @@ impl<'a> Sppm<'a> {
     /// photon pass).
     pub fn release_photon_buffers(&mut self) {
         self.chunks = Vec::new();
-        self.events = Vec::new();
         self.bins = PhotonBins::default();
     }
 
@@ -434,7 +430,7 @@ impl<'a> Sppm<'a> {
                 vv,
             ))
         };
-        let out = for_tiles(tiles, 0, 0, &mut self.scratch, &mut self.vps, vvp, &trace)?;
+        let out = for_tiles(tiles, 0, &mut self.scratch, &mut self.vps, vvp, &trace)?;
         self.report.visible_points = out.visible_points;
         Some(out)
     }
@@ -492,7 +488,6 @@ impl<'a> Sppm<'a> {
         let mut total = PhotonStats::default();
         self.tally.reset();
         let volume = self.vol.as_ref().is_some_and(|v| v.count() > 0);
-        self.events.clear();
         if ctx.grid.entry_count() > 0 || volume {
             let n = ppi.div_ceil(PHOTON_CHUNK as u64) as usize;
             let done = fresh_chunks(&mut self.chunks, n, n_lights)
@@ -534,21 +529,7 @@ impl<'a> Sppm<'a> {
                 self.clear_atomics();
                 return None;
             }
-            for ch in &mut self.chunks[..n] {
-                total = total.merge(ch.stats);
-                self.tally.add(&ch.tally);
-                // Moved, and the chunk's buffer freed: with media the events are the
-                // largest buffer, and two copies of them raised the peak (no media: empty).
-                self.events.extend(std::mem::take(&mut ch.events));
-            }
-        }
-        if let Some(vol) = self.vol.as_mut() {
-            let (checks, deposits) = vol.gather(&self.events);
-            // Not kept: with media the events are the largest buffer of all (and media
-            // passes allocate anyway, for the gather's table).
-            self.events = Vec::new();
-            total.checks += checks;
-            total.deposits += deposits;
+            self.merge_chunks(n, &mut total);
         }
         for (a, acc) in self.atomics.iter().zip(self.accum.iter_mut()) {
             let m = a.m.load(Ordering::Relaxed);
@@ -560,6 +541,25 @@ impl<'a> Sppm<'a> {
         self.clear_atomics();
         self.report.times.photons += t2.elapsed();
         Some(total)
+    }
+
+    /// Adds the first `n` chunks' statistics and light tallies to the iteration's, in photon
+    /// order, and gathers their volume photons (scenes with media; without, nothing here
+    /// allocates).
+    fn merge_chunks(&mut self, n: usize, total: &mut PhotonStats) {
+        let mut events = Vec::new();
+        for ch in &mut self.chunks[..n] {
+            *total = total.merge(ch.stats);
+            self.tally.add(&ch.tally);
+            // Moved, and the chunk's buffer freed: with media the events are the largest
+            // buffer, and keeping two copies of them raised the peak.
+            events.extend(std::mem::take(&mut ch.events));
+        }
+        if let Some(vol) = self.vol.as_mut() {
+            let (checks, deposits) = vol.gather(&events);
+            total.checks += checks;
+            total.deposits += deposits;
+        }
     }
 
     fn clear_atomics(&self) {
@@ -599,22 +599,7 @@ impl<'a> Sppm<'a> {
                 self.accum.fill((Rgb::BLACK, 0));
                 return None;
             };
-            self.events.clear();
-            for ch in &mut self.chunks[..n] {
-                total = total.merge(ch.stats);
-                self.tally.add(&ch.tally);
-                // Moved, and the chunk's buffer freed: with media the events are the
-                // largest buffer, and two copies of them raised the peak (no media: empty).
-                self.events.extend(std::mem::take(&mut ch.events));
-            }
-            if let Some(vol) = self.vol.as_mut() {
-                let (checks, deposits) = vol.gather(&self.events);
-                // Not kept: with media the events are the largest buffer of all (and media
-                // passes allocate anyway, for the gather's table).
-                self.events = Vec::new();
-                total.checks += checks;
-                total.deposits += deposits;
-            }
+            self.merge_chunks(n, &mut total);
             let hits = self.chunks[..n].iter().map(|c| c.hits.as_slice());
             self.bins.build(&shape, hits);
             let g = gather::gather_all(

@@ -352,9 +352,7 @@ pub fn gather_all(
         .fold(PhotonStats::default, |mut stats, (i, a)| {
             let vp = &vps[i];
             if !vp.beta.is_black() {
-                let start = vp.lobe_start as usize;
-                let l = &tiles[vp.tile as usize].lobes[start..start + vp.lobe_count as usize];
-                let (phi, m) = gather(shape, bins, vp, l, radii[i], &mut stats);
+                let (phi, m) = gather(shape, bins, vp, vp.lobes(tiles), radii[i], &mut stats);
                 a.0 += phi;
                 a.1 += m;
             }

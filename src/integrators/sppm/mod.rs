@@ -63,6 +63,15 @@ pub struct VisiblePoint {
     pub ld: Rgb,
 }
 
+impl VisiblePoint {
+    /// Its lobes, in the pool of its tile's scratch.
+    #[inline(always)]
+    pub fn lobes<'t>(&self, tiles: &'t [camera_pass::TileScratch]) -> &'t [crate::bsdf::Lobe] {
+        let start = self.lobe_start as usize;
+        &tiles[self.tile as usize].lobes[start..start + self.lobe_count as usize]
+    }
+}
+
 /// Persistent per-pixel state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PixelState {

@@ -78,10 +78,9 @@ pub fn deposit_atomic(
             continue;
         }
         let vp = &vps[e.pixel as usize];
-        let start = vp.lobe_start as usize;
         let bsdf = BsdfRef {
             geo: &vp.geo,
-            lobes: &tiles[vp.tile as usize].lobes[start..start + vp.lobe_count as usize],
+            lobes: vp.lobes(tiles),
             mode: TransportMode::Radiance,
         };
         let phi = beta * bsdf.f(vp.wo, wi, ALL);
