@@ -20,6 +20,9 @@ use super::Light;
 use crate::accel::Geometry;
 use crate::geometry::{Bounds3, Vec3, PI};
 use crate::sampling::{Distribution1D, ONE_MINUS_EPSILON};
+use pair::Pair;
+
+mod pair;
 
 /// What a light can deliver, for the light BVH: spatial bounds, a power-like weight and an
 /// emission cone.
@@ -198,19 +201,27 @@ fn union_cones(a: (Vec3, f32, f32), b: (Vec3, f32, f32)) -> (Vec3, f32, f32) {
     (w, (theta_o + 1e-4).min(PI).cos(), cos_e)
 }
 
-/// One node of the light BVH: its bounds and either two children or one light.
+/// One node of the light BVH: either two children or one light.
 #[derive(Clone, Copy, Debug)]
 struct Node {
-    lb: Importance,
     /// leaf: the light index; interior: the second child (the first follows the node)
     index: u32,
-    leaf: bool,
+    /// interior: its children's importance in [`LightBvh::pairs`]; leaf: `u32::MAX`
+    pair: u32,
+}
+
+impl Node {
+    fn leaf(&self) -> bool {
+        self.pair == u32::MAX
+    }
 }
 
 /// A binary BVH over the scene's bounded lights (see the module documentation).
 #[derive(Clone, Debug)]
 pub struct LightBvh {
     nodes: Vec<Node>,
+    /// the two children's importance of every interior node
+    pairs: Vec<Pair>,
     /// unbounded lights (infinite, distant), chosen beside the tree
     unbounded: Vec<u32>,
     /// for every light: (depth, turns) of its leaf, bit k set = the second child at depth k;
@@ -239,6 +250,7 @@ impl LightBvh {
         }
         let mut bvh = LightBvh {
             nodes: Vec::with_capacity(2 * items.len()),
+            pairs: Vec::with_capacity(items.len()),
             trail: vec![(u32::MAX, 0); bounds.len()],
             p_unbounded: 0.0,
             unbounded,
@@ -251,26 +263,31 @@ impl LightBvh {
         bvh
     }
 
-    /// Appends the subtree of `items` and returns its node's index.
-    fn build(&mut self, items: &mut [(u32, LightBounds)], depth: usize, turns: u64) -> usize {
+    /// Appends the subtree of `items` and returns its node's index and bounds.
+    fn build(
+        &mut self,
+        items: &mut [(u32, LightBounds)],
+        depth: usize,
+        turns: u64,
+    ) -> (usize, LightBounds) {
         let at = self.nodes.len();
         if items.len() == 1 {
             let (light, lb) = items[0];
             self.nodes.push(Node {
-                lb: Importance::new(&lb),
                 index: light,
-                leaf: true,
+                pair: u32::MAX,
             });
             self.trail[light as usize] = (depth as u32, turns);
-            return at;
+            return (at, lb);
         }
         let lb = items[1..]
             .iter()
             .fold(items[0].1, |acc, (_, b)| acc.union(b));
+        let pair = self.pairs.len();
+        self.pairs.push(Pair::default());
         self.nodes.push(Node {
-            lb: Importance::new(&lb),
             index: 0,
-            leaf: false,
+            pair: pair as u32,
         });
         let mid = if depth >= MAX_DEPTH - 1 {
             items.len() / 2
@@ -278,10 +295,11 @@ impl LightBvh {
             split(items, &lb)
         };
         let (left, right) = items.split_at_mut(mid);
-        self.build(left, depth + 1, turns);
-        let r = self.build(right, depth + 1, turns | (1u64 << depth.min(63)));
+        let (_, lb0) = self.build(left, depth + 1, turns);
+        let (r, lb1) = self.build(right, depth + 1, turns | (1u64 << depth.min(63)));
         self.nodes[at].index = r as u32;
-        at
+        self.pairs[pair] = Pair::new(&Importance::new(&lb0), &Importance::new(&lb1));
+        (at, lb)
     }
 
     /// Chooses a light for a point `p` with normal `n` using `u`: (light, probability).
@@ -303,12 +321,11 @@ impl LightBvh {
         let mut at = 0usize;
         loop {
             let node = &self.nodes[at];
-            if node.leaf {
+            if node.leaf() {
                 return Some((node.index as usize, pmf));
             }
             let (c0, c1) = (at + 1, node.index as usize);
-            let i0 = self.nodes[c0].lb.at(p, n);
-            let i1 = self.nodes[c1].lb.at(p, n);
+            let (i0, i1) = self.pairs[node.pair as usize].at(p, n);
             if i0 == 0.0 && i1 == 0.0 {
                 return None;
             }
@@ -341,8 +358,7 @@ impl LightBvh {
         for k in 0..depth as usize {
             let node = &self.nodes[at];
             let (c0, c1) = (at + 1, node.index as usize);
-            let i0 = self.nodes[c0].lb.at(p, n);
-            let i1 = self.nodes[c1].lb.at(p, n);
+            let (i0, i1) = self.pairs[node.pair as usize].at(p, n);
             if i0 == 0.0 && i1 == 0.0 {
                 return 0.0;
             }
@@ -359,7 +375,7 @@ impl LightBvh {
 
     /// Number of lights in the tree.
     pub fn bounded_lights(&self) -> usize {
-        self.nodes.iter().filter(|n| n.leaf).count()
+        self.nodes.iter().filter(|n| n.leaf()).count()
     }
 }
 

@@ -230,6 +230,37 @@ struct ObjHit {
     phi: f64,
 }
 
+/// A point near a sphere of radius `r` about the origin moved onto it, and its φ (a point
+/// on the z axis is nudged off it, so that φ is defined).
+fn on_sphere(mut p: [f64; 3], r: f64) -> ([f64; 3], f64) {
+    let len = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+    if len > 0.0 {
+        for v in &mut p {
+            *v *= r / len;
+        }
+    }
+    if p[0] == 0.0 && p[1] == 0.0 {
+        p[0] = 1e-5 * r;
+    }
+    (p, phi_of(p[0], p[1]))
+}
+
+/// A point near the plane z = `height` moved onto it.
+fn on_plane(mut p: [f64; 3], height: f32) -> [f64; 3] {
+    p[2] = height as f64;
+    p
+}
+
+/// A point near a cylinder of radius `r` about the z axis moved onto it.
+fn on_cylinder(mut p: [f64; 3], r: f64) -> [f64; 3] {
+    let len = (p[0] * p[0] + p[1] * p[1]).sqrt();
+    if len > 0.0 {
+        p[0] *= r / len;
+        p[1] *= r / len;
+    }
+    p
+}
+
 fn phi_of(x: f64, y: f64) -> f64 {
     let p = y.atan2(x);
     if p < 0.0 {
@@ -400,17 +431,7 @@ impl Quadric {
                             phi: 0.0,
                         });
                     }
-                    let mut p = at(t);
-                    let len = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-                    if len > 0.0 {
-                        for v in &mut p {
-                            *v *= r / len;
-                        }
-                    }
-                    if p[0] == 0.0 && p[1] == 0.0 {
-                        p[0] = 1e-5 * r;
-                    }
-                    let phi = phi_of(p[0], p[1]);
+                    let (p, phi) = on_sphere(at(t), r);
                     if !full
                         && ((z_min > -radius && p[2] < z_min as f64)
                             || (z_max < radius && p[2] > z_max as f64)
@@ -435,8 +456,7 @@ impl Quadric {
                 if t <= 0.0 || t >= t_max {
                     return None;
                 }
-                let mut p = at(t);
-                p[2] = height as f64;
+                let p = on_plane(at(t), height);
                 let dist2 = p[0] * p[0] + p[1] * p[1];
                 let (r, ri) = (radius as f64, inner_radius as f64);
                 if dist2 > r * r || dist2 < ri * ri {
@@ -466,12 +486,7 @@ impl Quadric {
                     if t <= 0.0 || t >= t_max {
                         continue;
                     }
-                    let mut p = at(t);
-                    let len = (p[0] * p[0] + p[1] * p[1]).sqrt();
-                    if len > 0.0 {
-                        p[0] *= r / len;
-                        p[1] *= r / len;
-                    }
+                    let p = on_cylinder(at(t), r);
                     let phi = phi_of(p[0], p[1]);
                     if p[2] < z_min as f64 || p[2] > z_max as f64 || phi > phi_max as f64 {
                         continue;
@@ -661,12 +676,35 @@ impl Quadric {
         }
     }
 
-    /// Full surface interaction for a hit, re-deriving the object-space hit from the ray.
+    /// The object-space hit at the ray's parameter `t`, which [`Self::intersect_t`] accepted:
+    /// the ray point moved onto the surface. The other quadrics re-run their test, with a
+    /// slightly larger `t_max` so that the same root is found (None: rounding lost it).
+    fn hit_at(&self, ray: &Ray, t: f32) -> Option<ObjHit> {
+        let (o, d) = self.ray_to_object(ray);
+        let tt = t as f64;
+        let at = [o[0] + tt * d[0], o[1] + tt * d[1], o[2] + tt * d[2]];
+        let (p, phi) = match self.kind {
+            QuadricKind::Sphere { radius, .. } => on_sphere(at, radius as f64),
+            QuadricKind::Disk { height, .. } => {
+                let p = on_plane(at, height);
+                (p, phi_of(p[0], p[1]))
+            }
+            QuadricKind::Cylinder { radius, .. } => {
+                let p = on_cylinder(at, radius as f64);
+                (p, phi_of(p[0], p[1]))
+            }
+            QuadricKind::Cone(_) | QuadricKind::Paraboloid(_) | QuadricKind::Hyperboloid(_) => {
+                let mut r = *ray;
+                r.t_max = crate::geometry::next_float_up(t.max(0.0)) * (1.0 + 4.0 * f32::EPSILON);
+                return self.object_hit(&r, true);
+            }
+        };
+        Some(ObjHit { t: tt, p, phi })
+    }
+
+    /// Full surface interaction for a hit at the ray's parameter `t`.
     pub fn interaction(&self, ray: &Ray, t: f32) -> Option<SurfaceInteraction> {
-        let mut r = *ray;
-        // Re-run the object test with a slightly larger t_max so the same root is found.
-        r.t_max = crate::geometry::next_float_up(t.max(0.0)) * (1.0 + 4.0 * f32::EPSILON);
-        let h = self.object_hit(&r, true)?;
+        let h = self.hit_at(ray, t)?;
         let (uv, dpdu, dpdv, dndu, dndv) = self.local_geometry(h.p, h.phi);
         let po = vec3(h.p[0] as f32, h.p[1] as f32, h.p[2] as f32);
         let err_o = self.object_error(po);
@@ -961,6 +999,45 @@ mod tests {
 
     fn unit_sphere(t: Transform) -> Quadric {
         Quadric::new(QuadricKind::sphere(1.0, -1.0, 1.0, 360.0), t, false, NONE)
+    }
+
+    #[test]
+    fn hits_at_the_accepted_t_match_a_rerun_of_the_test() {
+        // `hit_at` moves the ray point at the accepted t onto the surface instead of solving
+        // again: the same point and φ as the re-run test, to rounding.
+        let t =
+            Transform::translate(vec3(0.3, -0.2, 4.0)) * Transform::scale(1.5, 1.5, 1.5).unwrap();
+        let shapes = [
+            QuadricKind::sphere(1.0, -1.0, 1.0, 360.0),
+            QuadricKind::sphere(1.0, -0.5, 0.8, 270.0),
+            QuadricKind::disk(0.2, 1.0, 0.3, 300.0),
+            QuadricKind::cylinder(0.8, -1.0, 1.0, 360.0),
+        ];
+        let mut rng = crate::sampling::Rng::new(3);
+        for kind in shapes {
+            let q = Quadric::new(kind, t, false, NONE);
+            let mut hits = 0;
+            for _ in 0..4000 {
+                let target = vec3(0.3, -0.2, 4.0)
+                    + crate::sampling::uniform_sample_sphere(rng.uniform2()) * 1.6;
+                let o = vec3(rng.uniform() - 0.5, rng.uniform() - 0.5, -1.0);
+                let ray = Ray::new(o, (target - o).normalize(), f32::INFINITY);
+                let Some(th) = q.intersect_t(&ray) else {
+                    continue;
+                };
+                let mut r = ray;
+                r.t_max = crate::geometry::next_float_up(th) * (1.0 + 4.0 * f32::EPSILON);
+                let old = q.object_hit(&r, true).unwrap();
+                let new = q.hit_at(&ray, th).unwrap();
+                let dp = (0..3)
+                    .map(|k| (old.p[k] - new.p[k]).abs())
+                    .fold(0.0, f64::max);
+                assert!(dp < 1e-5, "{kind:?}: {:?} vs {:?}", old.p, new.p);
+                assert!((old.phi - new.phi).abs() < 1e-5, "{kind:?}");
+                hits += 1;
+            }
+            assert!(hits > 500, "{kind:?}: {hits} hits");
+        }
     }
 
     #[test]

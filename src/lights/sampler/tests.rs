@@ -304,3 +304,54 @@ fn fixed_distributions_and_unbounded_lights() {
     );
     assert_eq!(s.pmf(vec3(0.0, 0.0, 10.0), Vec3::ZERO, 0), 1.0);
 }
+
+#[test]
+fn paired_importance_equals_the_scalar_one_bit_for_bit() {
+    let mut rng = Rng::new(31);
+    let bounds = |rng: &mut Rng| {
+        let lo = vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 4.0 - vec3(2.0, 2.0, 2.0);
+        // Some boxes are points, some are flat.
+        let size = match (rng.uniform() * 3.0) as u32 {
+            0 => Vec3::ZERO,
+            1 => vec3(rng.uniform(), 0.0, rng.uniform()),
+            _ => vec3(rng.uniform(), rng.uniform(), rng.uniform()),
+        };
+        LightBounds {
+            bounds: Bounds3::new(lo, lo + size),
+            phi: rng.uniform() * 10.0,
+            w: uniform_sample_sphere(rng.uniform2()),
+            cos_theta_o: rng.uniform() * 2.0 - 1.0,
+            cos_theta_e: if rng.uniform() < 0.3 {
+                1.0
+            } else {
+                rng.uniform() * 2.0 - 1.0
+            },
+            two_sided: rng.uniform() < 0.5,
+        }
+    };
+    let mut zeros = 0;
+    for _ in 0..20_000 {
+        let (a, b) = (bounds(&mut rng), bounds(&mut rng));
+        let (ia, ib) = (Importance::new(&a), Importance::new(&b));
+        // Receivers anywhere, inside the boxes and at their centres.
+        let p = match (rng.uniform() * 3.0) as u32 {
+            0 => ia.centre,
+            1 => a.bounds.min + (a.bounds.max - a.bounds.min) * rng.uniform(),
+            _ => vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 8.0 - vec3(4.0, 4.0, 4.0),
+        };
+        let n = if rng.uniform() < 0.2 {
+            Vec3::ZERO
+        } else {
+            uniform_sample_sphere(rng.uniform2())
+        };
+        let (pa, pb) = Pair::new(&ia, &ib).at(p, n);
+        let (sa, sb) = (ia.at(p, n), ib.at(p, n));
+        assert!(
+            pa == sa && pb == sb,
+            "{a:?} {b:?} at {p:?} {n:?}: pair ({pa}, {pb}) scalar ({sa}, {sb})"
+        );
+        zeros += usize::from(sa == 0.0);
+    }
+    // Both branches of the cutoff were exercised.
+    assert!(zeros > 1000 && zeros < 19_000, "{zeros} zero importances");
+}

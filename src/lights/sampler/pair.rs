@@ -1,0 +1,126 @@
+//! The importance of an interior light-BVH node's two children, evaluated together in two
+//! SIMD lanes: every step down the tree needs both, and the scalar [`Importance::at`] spent
+//! two square roots, a division and a reciprocal per child one after the other.
+//!
+//! [`Pair::at`] performs, lane by lane, exactly the operations of [`Importance::at`] in the
+//! same order (IEEE single precision, no fused multiply-adds), so the two agree bit for bit
+//! (up to the sign of a zero); the tests check this.
+
+use super::Importance;
+use crate::geometry::Vec3;
+use wide::f32x4;
+
+/// Two children's [`Importance`] side by side: lane 0 the first child, lane 1 the second.
+/// Each field is two floats (96 bytes in all, as much as the two `Importance`s it replaces).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Pair {
+    cx: [f32; 2],
+    cy: [f32; 2],
+    cz: [f32; 2],
+    half_diag2: [f32; 2],
+    wx: [f32; 2],
+    wy: [f32; 2],
+    wz: [f32; 2],
+    phi: [f32; 2],
+    cos_o: [f32; 2],
+    sin_o: [f32; 2],
+    cos_e: [f32; 2],
+    /// ANDed with cos θw: clears the sign bit for two-sided lights, keeps it otherwise
+    abs_mask: [f32; 2],
+}
+
+#[inline(always)]
+fn lanes(v: [f32; 2]) -> f32x4 {
+    f32x4::from_array([v[0], v[1], 0.0, 0.0])
+}
+
+#[inline(always)]
+fn splat(v: f32) -> f32x4 {
+    f32x4::splat(v)
+}
+
+/// cos(max(0, a − b)) lane by lane, as `cos_sub_clamped`.
+#[inline(always)]
+fn cos_sub_clamped(cos_a: f32x4, sin_a: f32x4, cos_b: f32x4, sin_b: f32x4) -> f32x4 {
+    cos_a
+        .simd_gt(cos_b)
+        .select(splat(1.0), cos_a * cos_b + sin_a * sin_b)
+}
+
+/// sin from cos lane by lane, as `sin_from_cos`.
+#[inline(always)]
+fn sin_from_cos(c: f32x4) -> f32x4 {
+    (splat(1.0) - c * c).max(splat(0.0)).sqrt()
+}
+
+impl Pair {
+    /// The pair of `a` (lane 0) and `b` (lane 1).
+    pub(super) fn new(a: &Importance, b: &Importance) -> Pair {
+        let two = |f: fn(&Importance) -> f32| [f(a), f(b)];
+        let mask = |i: &Importance| {
+            f32::from_bits(if i.two_sided {
+                0x7fff_ffff
+            } else {
+                0xffff_ffff
+            })
+        };
+        Pair {
+            cx: two(|i| i.centre.x),
+            cy: two(|i| i.centre.y),
+            cz: two(|i| i.centre.z),
+            half_diag2: two(|i| i.half_diag2),
+            wx: two(|i| i.w.x),
+            wy: two(|i| i.w.y),
+            wz: two(|i| i.w.z),
+            phi: two(|i| i.phi),
+            cos_o: two(|i| i.cos_theta_o),
+            sin_o: two(|i| i.sin_theta_o),
+            cos_e: two(|i| i.cos_theta_e),
+            abs_mask: [mask(a), mask(b)],
+        }
+    }
+
+    /// The two children's importance at `p` with normal `n`: ([`Importance::at`] of each).
+    #[inline(always)]
+    pub(super) fn at(&self, p: Vec3, n: Vec3) -> (f32, f32) {
+        let (dx, dy, dz) = (
+            splat(p.x) - lanes(self.cx),
+            splat(p.y) - lanes(self.cy),
+            splat(p.z) - lanes(self.cz),
+        );
+        let d2 = dx * dx + dy * dy + dz * dz;
+        let half_diag2 = lanes(self.half_diag2);
+        let d2c = d2.max(half_diag2).max(splat(1e-20));
+        let inside = d2.simd_le(half_diag2);
+        let s2 = half_diag2 / d2;
+        let cos_u = inside.select(splat(-1.0), (splat(1.0) - s2).max(splat(0.0)).sqrt());
+        let sin_u = inside.select(splat(0.0), s2.sqrt());
+        let inv = splat(1.0) / d2.sqrt();
+        let away = d2.simd_gt(splat(0.0));
+        let (wix, wiy, wiz) = (
+            away.select(dx * inv, splat(0.0)),
+            away.select(dy * inv, splat(0.0)),
+            away.select(dz * inv, splat(0.0)),
+        );
+        let cos_w = lanes(self.wx) * wix + lanes(self.wy) * wiy + lanes(self.wz) * wiz;
+        let cos_w = cos_w & lanes(self.abs_mask);
+        let sin_w = sin_from_cos(cos_w);
+        let (cos_o, sin_o) = (lanes(self.cos_o), lanes(self.sin_o));
+        let cos_x = cos_o * cos_u - sin_o * sin_u;
+        let sin_x = sin_o * cos_u + cos_o * sin_u;
+        let cos_p = cos_o
+            .simd_le(-cos_u)
+            .select(splat(1.0), cos_sub_clamped(cos_w, sin_w, cos_x, sin_x));
+        let dark = cos_p.simd_lt(lanes(self.cos_e));
+        let cos_i = if n == Vec3::ZERO {
+            splat(1.0)
+        } else {
+            let c = (splat(n.x) * wix + splat(n.y) * wiy + splat(n.z) * wiz).abs();
+            cos_sub_clamped(c, sin_from_cos(c), cos_u, sin_u)
+        };
+        let v = lanes(self.phi) * cos_p * cos_i / d2c;
+        let v = v.is_finite().select(v.max(splat(0.0)), splat(0.0));
+        let v = dark.select(splat(0.0), v).to_array();
+        (v[0], v[1])
+    }
+}
