@@ -24,6 +24,13 @@
 //! light BVH), uniformly for direct light and by power for photons (pbrt-v3's SPPM), and the
 //! light BVH with adaptive photon selection (the default). `CAUSTICA_BENCH_SELECTION=0` skips
 //! it; `CAUSTICA_BENCH_TABLE=0` skips the table.
+//!
+//! `CAUSTICA_BENCH_INSTRUCTIONS=1` instead counts instructions (valgrind's callgrind, one
+//! thread) of short frames of the scenes without media: SPPM with 2 iterations and the path
+//! tracer with 2 samples per pixel. Unlike times on a shared machine, the counts repeat to
+//! the last digits, so they show the effect of a change of a percent or less, an inlining
+//! decision the compiler changed among them. With `CAUSTICA_BENCH_BASELINE=/path/to/caustica`
+//! (another build) the same frames are counted for it too and the ratios printed.
 
 use caustica::integrators::sppm::{self, RenderOptions};
 use caustica::integrators::{IntegratorSettings, SppmSettings};
@@ -32,6 +39,7 @@ use std::process::Command;
 use std::time::Duration;
 
 /// One case of the performance table.
+#[derive(Clone)]
 struct Case {
     name: &'static str,
     /// the scene file, relative to the crate
@@ -197,7 +205,7 @@ fn rewrite(text: &str, drop: &[&str], res: [usize; 2], extra: &str) -> String {
 
 /// Writes the case's scene for `integrator` into a fresh directory that links every entry
 /// of the scene's own directory; returns the new scene file.
-fn variant(case: &Case, path_tracer: bool, dir: &Path) -> PathBuf {
+fn variant(case: &Case, path_tracer: bool, spp: u32, dir: &Path) -> PathBuf {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join(case.file);
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).unwrap();
@@ -210,7 +218,7 @@ fn variant(case: &Case, path_tracer: bool, dir: &Path) -> PathBuf {
         .map(|d| format!(" \"integer maxdepth\" [{d}]"))
         .unwrap_or_default();
     let extra = if path_tracer {
-        format!("Integrator \"path\"{depth}\nSampler \"halton\" \"integer pixelsamples\" [16]")
+        format!("Integrator \"path\"{depth}\nSampler \"halton\" \"integer pixelsamples\" [{spp}]")
     } else {
         let radius = case
             .radius
@@ -283,7 +291,7 @@ fn run_case(
     repeat: usize,
 ) -> Option<(f64, f64)> {
     let tmp = std::env::temp_dir().join(format!("caustica-bench-{}", std::process::id()));
-    let file = variant(case, path_tracer, &tmp);
+    let file = variant(case, path_tracer, 16, &tmp);
     let stats_file = tmp.join("stats.json");
     let (mut cpu, mut mem, mut pcpu, mut pmem) = (vec![], vec![], vec![], vec![]);
     let mut stats = serde_json::Value::Null;
@@ -521,11 +529,75 @@ fn run_selection(name: &str) {
     }
 }
 
+/// Instructions that callgrind counts for `exe` rendering `file` on one thread.
+fn instructions(exe: &Path, file: &Path, out: &Path) -> Option<u64> {
+    let run = Command::new("valgrind")
+        .args(["--tool=callgrind", "--callgrind-out-file=/dev/null"])
+        .arg(exe)
+        .arg(file)
+        .args(["--quiet", "--nthreads", "1", "--outfile"])
+        .arg(out)
+        .output()
+        .ok()?;
+    let log = String::from_utf8_lossy(&run.stderr);
+    let refs = log.lines().find_map(|l| l.split("refs:").nth(1))?;
+    refs.trim().replace(',', "").parse().ok()
+}
+
+/// The instruction counts of short frames (see the module documentation).
+fn instruction_table() {
+    if Command::new("valgrind").arg("--version").output().is_err() {
+        println!("valgrind not found: no instruction counts");
+        return;
+    }
+    let exe = Path::new(env!("CARGO_BIN_EXE_caustica"));
+    let baseline = std::env::var("CAUSTICA_BENCH_BASELINE")
+        .ok()
+        .map(PathBuf::from);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tmp = std::env::temp_dir().join(format!("caustica-instr-{}", std::process::id()));
+    println!("instructions (callgrind, 1 thread; SPPM 2 iterations, path tracer 2 spp):");
+    for case in cases().into_iter().filter(|c| !c.media) {
+        if !root.join(case.file).exists() {
+            println!("({} not found: {} skipped)", case.file, case.name);
+            continue;
+        }
+        let short = Case {
+            iterations: 2,
+            ..case.clone()
+        };
+        for path_tracer in [false, true] {
+            let file = variant(&short, path_tracer, 2, &tmp);
+            let count = |exe: &Path| instructions(exe, &file, &tmp.join("out.exr"));
+            let what = if path_tracer { "path" } else { "sppm" };
+            let Some(n) = count(exe) else {
+                println!("  {} {what}: callgrind failed", case.name);
+                continue;
+            };
+            match baseline.as_deref().map(count) {
+                Some(Some(b)) => println!(
+                    "  {} {what}: {:.3} G, baseline {:.3} G, ratio {:.4}",
+                    case.name,
+                    n as f64 * 1e-9,
+                    b as f64 * 1e-9,
+                    n as f64 / b as f64
+                ),
+                _ => println!("  {} {what}: {:.3} G", case.name, n as f64 * 1e-9),
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
 fn main() {
     if let Ok(name) = std::env::var("CAUSTICA_BENCH_CHILD") {
         if let Some(n) = name.strip_prefix("select:") {
             run_selection(n);
         }
+        return;
+    }
+    if std::env::var("CAUSTICA_BENCH_INSTRUCTIONS").as_deref() == Ok("1") {
+        instruction_table();
         return;
     }
     if std::env::var("CAUSTICA_BENCH_TABLE").as_deref() != Ok("0") {

@@ -4,7 +4,9 @@
 //!
 //! [`Pair::at`] performs, lane by lane, exactly the operations of [`Importance::at`] in the
 //! same order (IEEE single precision, no fused multiply-adds), so the two agree bit for bit
-//! (up to the sign of a zero); the tests check this.
+//! (up to the sign of a zero); the tests check this. Its maxima are `fast_max` (SSE `maxps`,
+//! which returns the second operand when either is NaN): the second operand is never NaN
+//! here (a constant or a box's squared half diagonal), so that is `f32::max`'s result too.
 
 use super::Importance;
 use crate::geometry::Vec3;
@@ -50,7 +52,7 @@ fn cos_sub_clamped(cos_a: f32x4, sin_a: f32x4, cos_b: f32x4, sin_b: f32x4) -> f3
 /// sin from cos lane by lane, as `sin_from_cos`.
 #[inline(always)]
 fn sin_from_cos(c: f32x4) -> f32x4 {
-    (splat(1.0) - c * c).max(splat(0.0)).sqrt()
+    (splat(1.0) - c * c).fast_max(splat(0.0)).sqrt()
 }
 
 impl Pair {
@@ -90,10 +92,10 @@ impl Pair {
         );
         let d2 = dx * dx + dy * dy + dz * dz;
         let half_diag2 = lanes(self.half_diag2);
-        let d2c = d2.max(half_diag2).max(splat(1e-20));
+        let d2c = d2.fast_max(half_diag2).fast_max(splat(1e-20));
         let inside = d2.simd_le(half_diag2);
         let s2 = half_diag2 / d2;
-        let cos_u = inside.select(splat(-1.0), (splat(1.0) - s2).max(splat(0.0)).sqrt());
+        let cos_u = inside.select(splat(-1.0), (splat(1.0) - s2).fast_max(splat(0.0)).sqrt());
         let sin_u = inside.select(splat(0.0), s2.sqrt());
         let inv = splat(1.0) / d2.sqrt();
         let away = d2.simd_gt(splat(0.0));
@@ -119,7 +121,7 @@ impl Pair {
             cos_sub_clamped(c, sin_from_cos(c), cos_u, sin_u)
         };
         let v = lanes(self.phi) * cos_p * cos_i / d2c;
-        let v = v.is_finite().select(v.max(splat(0.0)), splat(0.0));
+        let v = v.is_finite().select(v.fast_max(splat(0.0)), splat(0.0));
         let v = dark.select(splat(0.0), v).to_array();
         (v[0], v[1])
     }
