@@ -1,6 +1,6 @@
 //! The Trowbridge–Reitz (GGX) microfacet distribution with visible-normal sampling.
 
-use super::local::{cos2_phi, cos2_theta, cos_theta, sin2_phi, tan2_theta};
+use super::local::cos_theta;
 use crate::geometry::{vec3, Vec3, PI};
 
 /// Anisotropic Trowbridge–Reitz distribution with roughness αx, αy.
@@ -28,31 +28,36 @@ impl TrowbridgeReitz {
         }
     }
 
-    /// Microfacet density D(ωh).
+    /// Microfacet density D(ωh) = 1 / (π αx αy cos⁴θ (1 + e)²) with
+    /// e = tan²θ (cos²φ / αx² + sin²φ / αy²). For a unit ωh = (x, y, z), sin²θ cos²φ = x²,
+    /// sin²θ sin²φ = y² and cos²θ = z², so cos⁴θ (1 + e)² = (z² + x²/αx² + y²/αy²)²: the same
+    /// density without the root and the divisions that θ and φ take (to rounding).
     pub fn d(&self, wh: Vec3) -> f32 {
-        let tan2 = tan2_theta(wh);
-        if tan2.is_infinite() || tan2.is_nan() {
+        let z2 = wh.z * wh.z;
+        // Grazing: tan²θ is infinite and the density zero.
+        if z2 == 0.0 || z2.is_nan() {
             return 0.0;
         }
-        let cos4 = cos2_theta(wh) * cos2_theta(wh);
-        if cos4 == 0.0 {
-            return 0.0;
+        let (ax, ay) = (self.alpha_x, self.alpha_y);
+        let s = z2 + (wh.x * wh.x) / (ax * ax) + (wh.y * wh.y) / (ay * ay);
+        let d = 1.0 / (PI * ax * ay * s * s);
+        if d.is_finite() {
+            d
+        } else {
+            0.0
         }
-        let e = (cos2_phi(wh) / (self.alpha_x * self.alpha_x)
-            + sin2_phi(wh) / (self.alpha_y * self.alpha_y))
-            * tan2;
-        1.0 / (PI * self.alpha_x * self.alpha_y * cos4 * (1.0 + e) * (1.0 + e))
     }
 
-    /// Smith's Λ(ω).
+    /// Smith's Λ(ω) = (√(1 + α² tan²θ) − 1) / 2 with α² = cos²φ αx² + sin²φ αy²; as in
+    /// [`Self::d`], α² tan²θ = (x² αx² + y² αy²) / z².
     pub fn lambda(&self, w: Vec3) -> f32 {
-        let tan2 = tan2_theta(w);
-        if tan2.is_infinite() || tan2.is_nan() {
+        let z2 = w.z * w.z;
+        let (ax, ay) = (self.alpha_x, self.alpha_y);
+        let a2t2 = (w.x * w.x * (ax * ax) + w.y * w.y * (ay * ay)) / z2;
+        if !a2t2.is_finite() {
             return 0.0;
         }
-        let alpha2 =
-            cos2_phi(w) * self.alpha_x * self.alpha_x + sin2_phi(w) * self.alpha_y * self.alpha_y;
-        (-1.0 + (1.0 + alpha2 * tan2).sqrt()) / 2.0
+        (-1.0 + (1.0 + a2t2).sqrt()) / 2.0
     }
 
     /// Masking G1(ω).
@@ -106,6 +111,37 @@ impl TrowbridgeReitz {
 mod tests {
     use super::*;
     use crate::geometry::spherical_direction;
+
+    #[test]
+    fn d_and_lambda_match_their_trigonometric_forms() {
+        use crate::bsdf::local::{cos2_phi, cos2_theta, sin2_phi, tan2_theta};
+        let mut rng = crate::sampling::Rng::new(9);
+        for _ in 0..20_000 {
+            let tr = TrowbridgeReitz::new(rng.uniform().powi(3) + 1e-3, rng.uniform() + 1e-3);
+            let w = crate::sampling::uniform_sample_sphere(rng.uniform2());
+            let (ax, ay) = (tr.alpha_x, tr.alpha_y);
+            let tan2 = tan2_theta(w);
+            let e = (cos2_phi(w) / (ax * ax) + sin2_phi(w) / (ay * ay)) * tan2;
+            let c4 = cos2_theta(w) * cos2_theta(w);
+            let d = 1.0 / (PI * ax * ay * c4 * (1.0 + e) * (1.0 + e));
+            let a2 = cos2_phi(w) * ax * ax + sin2_phi(w) * ay * ay;
+            let lambda = (-1.0 + (1.0 + a2 * tan2).sqrt()) / 2.0;
+            if !d.is_finite() || !lambda.is_finite() {
+                continue;
+            }
+            let close = |a: f32, b: f32| (a - b).abs() <= 2e-4 * b.abs().max(1e-6);
+            assert!(close(tr.d(w), d), "D {w:?} {tr:?}: {} vs {d}", tr.d(w));
+            assert!(
+                close(tr.lambda(w), lambda),
+                "Λ {w:?} {tr:?}: {} vs {lambda}",
+                tr.lambda(w)
+            );
+        }
+        // Grazing directions have no density and no masking.
+        let tr = TrowbridgeReitz::new(0.3, 0.2);
+        assert_eq!(tr.d(vec3(1.0, 0.0, 0.0)), 0.0);
+        assert_eq!(tr.lambda(vec3(0.0, 1.0, 0.0)), 0.0);
+    }
 
     #[test]
     fn d_is_normalised() {
