@@ -258,17 +258,41 @@ pub fn offset_ray_origin(p: Vec3, p_err: Vec3, n: Vec3, w: Vec3) -> Vec3 {
     if w.dot(n) < 0.0 {
         offset = -offset;
     }
-    let po = p + offset;
-    vec3(
-        round_away(po.x, offset.x),
-        round_away(po.y, offset.y),
-        round_away(po.z, offset.z),
-    )
+    round_away3(p + offset, offset)
+}
+
+/// [`round_away`] of the three components at once, in SIMD lanes (the same bits: the same
+/// integer steps and selections, written with lane masks; tested against [`round_away`]).
+/// Every spawned ray rounds its origin, and a shadow ray its end too: the scalar form was
+/// about a hundred instructions a point.
+#[inline(always)]
+fn round_away3(v: Vec3, dir: Vec3) -> Vec3 {
+    use wide::{f32x4, u32x4};
+    const SIGN: u32 = 0x8000_0000;
+    let bits = f32x4::from_array([v.x, v.y, v.z, 0.0]).to_bits();
+    let dir = f32x4::from_array([dir.x, dir.y, dir.z, 0.0]);
+    let mag = bits & u32x4::splat(!SIGN);
+    let v_neg = (bits & u32x4::splat(SIGN)).simd_eq(u32x4::splat(SIGN));
+    let down = dir.simd_lt(f32x4::ZERO).to_bits();
+    // Towards the side of v's own sign the magnitude grows (bits + 1), otherwise it shrinks.
+    let same = !(v_neg ^ down);
+    let one = u32x4::splat(1);
+    let stepped = same.select(bits + one, bits - one);
+    // ±0 steps to the smallest subnormal of the direction's sign; an infinity in the
+    // direction of the step stays.
+    let tiny = one | (down & u32x4::splat(SIGN));
+    let stepped = mag.simd_eq(u32x4::ZERO).select(tiny, stepped);
+    let inf = mag.simd_eq(u32x4::splat(0x7f80_0000)) & same;
+    let stepped = inf.select(bits, stepped);
+    let moved = dir.simd_ne(f32x4::ZERO).to_bits();
+    let out = f32x4::from_bits(moved.select(stepped, bits)).to_array();
+    vec3(out[0], out[1], out[2])
 }
 
 /// `next_float_up(v)` when `dir > 0`, `next_float_down(v)` when `dir < 0`, else `v`; without
 /// data-dependent branches (the sign of an offset is as good as random, and mispredicted
 /// branches cost more than the arithmetic).
+#[cfg_attr(not(test), allow(dead_code))]
 #[inline(always)]
 fn round_away(v: f32, dir: f32) -> f32 {
     let bits = v.to_bits();
@@ -360,6 +384,16 @@ mod tests {
                 };
                 let got = round_away(v, dir);
                 assert_eq!(got.to_bits(), want.to_bits(), "v {v:e} dir {dir}");
+            }
+        }
+        // The three-lane form gives the scalar bits in every lane, whatever its neighbours.
+        let dirs = [1.0, -1.0, 0.0, -0.0, 1e-30, -1e-30, f32::NAN, f32::INFINITY];
+        for (k, w) in values.windows(3).enumerate() {
+            let d = [dirs[k % 8], dirs[(k / 8) % 8], dirs[(k / 64) % 8]];
+            let got = round_away3(vec3(w[0], w[1], w[2]), vec3(d[0], d[1], d[2]));
+            for (j, g) in [got.x, got.y, got.z].into_iter().enumerate() {
+                let want = round_away(w[j], d[j]);
+                assert_eq!(g.to_bits(), want.to_bits(), "v {:e} dir {}", w[j], d[j]);
             }
         }
     }
