@@ -323,6 +323,9 @@ impl<'a> Sppm<'a> {
     pub fn release_photon_buffers(&mut self) {
         self.chunks = Vec::new();
         self.bins = PhotonBins::default();
+        if let Some(vol) = self.vol.as_mut() {
+            vol.release_table();
+        }
     }
 
     /// Before the first iteration of the global schedule with `--radius auto`: the camera
@@ -544,19 +547,17 @@ impl<'a> Sppm<'a> {
     }
 
     /// Adds the first `n` chunks' statistics and light tallies to the iteration's, in photon
-    /// order, and gathers their volume photons (scenes with media; without, nothing here
-    /// allocates).
+    /// order, and gathers their volume photons (scenes with media).
     fn merge_chunks(&mut self, n: usize, total: &mut PhotonStats) {
-        let mut events = Vec::new();
-        for ch in &mut self.chunks[..n] {
+        for ch in &self.chunks[..n] {
             *total = total.merge(ch.stats);
             self.tally.add(&ch.tally);
-            // Moved, and the chunk's buffer freed: with media the events are the largest
-            // buffer, and keeping two copies of them raised the peak.
-            events.extend(std::mem::take(&mut ch.events));
         }
         if let Some(vol) = self.vol.as_mut() {
-            let (checks, deposits) = vol.gather(&events);
+            // The volume photons are gathered where the chunks hold them (one copy of the
+            // largest buffer with media, and no allocation).
+            let chunks = &self.chunks;
+            let (checks, deposits) = vol.gather(n, |c| chunks[c].events.as_slice());
             total.checks += checks;
             total.deposits += deposits;
         }
@@ -951,15 +952,53 @@ mod tests {
     use crate::alloc_count;
     use crate::integrators::IntegratorSettings;
 
-    /// Heap allocations made by `iters` iterations after `warm` warm-up iterations of the
-    /// demo scene, on a pool of two threads of which every allocation is counted.
-    fn allocations_per_iteration(deposit: DepositMode, global: bool) -> f64 {
+    /// The demo scene at 48 × 48 pixels.
+    fn demo_scene() -> crate::scene::Scene {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.pbrt");
-        let scene = crate::scene::load_file_at_resolution(&path, [48, 48]).unwrap();
+        crate::scene::load_file_at_resolution(&path, [48, 48]).unwrap()
+    }
+
+    /// A box lit from the ceiling with a sphere of fog in it (24 × 24 pixels).
+    fn fog_scene() -> crate::scene::Scene {
+        let text = r#"MakeNamedMedium "fog" "string type" "homogeneous"
+  "rgb sigma_a" [0.1 0.1 0.1] "rgb sigma_s" [1.5 1.5 1.5] "float g" 0.3
+LookAt 0 1 3.6  0 1 0  0 1 0
+Camera "perspective" "float fov" [40]
+Film "image" "integer xresolution" [24] "integer yresolution" [24]
+Integrator "sppm" "float radius" 0.1
+WorldBegin
+Material "matte" "rgb Kd" [0.6 0.6 0.6]
+Shape "trianglemesh" "integer indices" [0 1 2 0 2 3  4 5 6 4 6 7  8 9 10 8 10 11]
+  "point P" [-1 0 -1  1 0 -1  1 0 1  -1 0 1   -1 2 -1  -1 2 1  1 2 1  1 2 -1
+             -1 0 -1  -1 2 -1  1 2 -1  1 0 -1]
+AttributeBegin
+AreaLightSource "diffuse" "rgb L" [4 4 4]
+Translate 0 1.98 0
+Shape "trianglemesh" "integer indices" [0 1 2 0 2 3] "point P" [-0.5 0 -0.5  0.5 0 -0.5  0.5 0 0.5  -0.5 0 0.5]
+AttributeEnd
+AttributeBegin
+Material ""
+MediumInterface "fog" ""
+Translate 0 1 0
+Shape "sphere" "float radius" 0.8
+AttributeEnd
+WorldEnd
+"#;
+        crate::scene::load_str(text, "fog.pbrt", std::path::Path::new(".")).unwrap()
+    }
+
+    /// Heap allocations made by `iters` iterations after `warm` warm-up iterations of
+    /// `scene`, on a pool of two threads of which every allocation is counted; and whether
+    /// volume photons reached a volume visible point.
+    fn allocations_per_iteration(
+        scene: &crate::scene::Scene,
+        deposit: DepositMode,
+        global: bool,
+    ) -> (f64, bool) {
         let IntegratorSettings::Sppm(mut settings) = scene.integrator.clone() else {
-            panic!("the demo scene is an SPPM scene");
+            panic!("an SPPM scene");
         };
-        settings.iterations = 12;
+        settings.iterations = 24;
         settings.photons_per_iteration = 4000;
         if global {
             settings.radius_schedule = RadiusSchedule::Global;
@@ -974,9 +1013,12 @@ mod tests {
             .start_handler(|_| alloc_count::count_this_thread(true))
             .build()
             .unwrap();
-        let (warm, iters) = (4, 6);
+        // The warm-up lets the buffers reach their size: they grow by doubling, and the
+        // photon counts of a chunk vary between iterations (with media, four warm-up
+        // iterations left one growth in the six after them).
+        let (warm, iters) = (8, 12);
         pool.install(|| {
-            let mut sppm = Sppm::new(&scene, &settings, &opts).unwrap();
+            let mut sppm = Sppm::new(scene, &settings, &opts).unwrap();
             let abort = Abort {
                 stop: None,
                 deadline: None,
@@ -989,21 +1031,31 @@ mod tests {
             for i in warm..warm + iters {
                 assert!(sppm.iterate(i, &abort));
             }
-            (alloc_count::allocations() - before) as f64 / f64::from(iters)
+            let n = (alloc_count::allocations() - before) as f64 / f64::from(iters);
+            let volume = sppm
+                .vol
+                .as_ref()
+                .is_some_and(|v| v.stats.iter().any(|s| s.n > 0.0));
+            (n, volume)
         })
     }
 
     #[test]
     fn iterations_allocate_nothing() {
-        for (deposit, global) in [
-            (DepositMode::Gather, false),
-            (DepositMode::Atomic, false),
-            (DepositMode::Gather, true),
+        let demo = demo_scene();
+        let fog = fog_scene();
+        for (scene, name, deposit, global) in [
+            (&demo, "demo", DepositMode::Gather, false),
+            (&demo, "demo", DepositMode::Atomic, false),
+            (&demo, "demo", DepositMode::Gather, true),
+            (&fog, "fog", DepositMode::Gather, false),
+            (&fog, "fog", DepositMode::Atomic, false),
         ] {
-            let n = allocations_per_iteration(deposit, global);
+            let (n, volume) = allocations_per_iteration(scene, deposit, global);
+            assert_eq!(volume, name == "fog", "{name} {deposit:?}: volume photons");
             assert_eq!(
                 n, 0.0,
-                "{deposit:?} (global schedule: {global}): {n} allocations per iteration"
+                "{name} {deposit:?} (global schedule: {global}): {n} allocations per iteration"
             );
         }
     }

@@ -50,6 +50,9 @@ pub struct VolumeState {
     pub stats: Vec<PixelStats>,
     /// this iteration's (Φ, M) per pixel
     pub accum: Vec<(Rgb, u32)>,
+    /// the events of the batch being gathered, by cell (rebuilt in place for every batch, so
+    /// that iterations allocate nothing)
+    table: EventTable,
 }
 
 impl VolumeState {
@@ -64,6 +67,7 @@ impl VolumeState {
             points: crate::memory::try_filled(n, VolumePoint::default(), what)?,
             stats: crate::memory::try_filled(n, stats, what)?,
             accum: crate::memory::try_filled(n, (Rgb::BLACK, 0), what)?,
+            table: EventTable::default(),
         })
     }
 
@@ -73,8 +77,12 @@ impl VolumeState {
         + std::mem::size_of::<(Rgb, u32)>();
 
     /// Adds the events within each volume visible point's radius to its (Φ, M); returns the
-    /// number of (checks, deposits).
-    pub fn gather(&mut self, events: &[VolumePhoton]) -> (u64, u64) {
+    /// number of (checks, deposits). The events are those of `chunks` batches, `events(c)`
+    /// the c-th, taken in order (as one list; they are read where they are).
+    pub fn gather<'e, F>(&mut self, chunks: usize, events: F) -> (u64, u64)
+    where
+        F: Fn(usize) -> &'e [VolumePhoton] + Sync,
+    {
         let max_r = self
             .points
             .iter()
@@ -82,10 +90,12 @@ impl VolumeState {
             .filter(|(v, _)| !v.beta.is_black())
             .map(|(_, s)| s.radius)
             .fold(0.0f32, f32::max);
-        if events.is_empty() || !(max_r > 0.0) || !max_r.is_finite() {
+        let none = (0..chunks).all(|c| events(c).is_empty());
+        if none || !(max_r > 0.0) || !max_r.is_finite() {
             return (0, 0);
         }
-        let table = EventTable::build(events, 2.0 * max_r);
+        self.table.rebuild(chunks, &events, 2.0 * max_r);
+        let table = &self.table;
         self.points
             .par_iter()
             .zip(self.stats.par_iter())
@@ -95,12 +105,17 @@ impl VolumeState {
                 if v.beta.is_black() {
                     return (0, 0);
                 }
-                let (phi, m, checks) = table.gather(events, v, s.radius);
+                let (phi, m, checks) = table.gather(&events, v, s.radius);
                 acc.0 += phi;
                 acc.1 += m;
                 (checks, m as u64)
             })
             .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+    }
+
+    /// Frees the event table (after the last photon pass).
+    pub fn release_table(&mut self) {
+        self.table = EventTable::default();
     }
 
     /// §4 of docs/media-sppm.md: the 3-D radius and flux update of every pixel with volume
@@ -166,12 +181,17 @@ pub fn estimate_volume(s: &PixelStats, photons: f64) -> Rgb {
     }
 }
 
-/// The events of a batch hashed by cell: `order` lists event indices bucket by bucket,
-/// `start[b]..start[b + 1]` those of bucket b.
+/// The events of a batch hashed by cell: `order` lists the events, as (chunk, index), bucket
+/// by bucket, `start[b]..start[b + 1]` those of bucket b.
+#[derive(Debug, Default)]
 struct EventTable {
     cell: f32,
     start: Vec<u32>,
-    order: Vec<u32>,
+    order: Vec<(u32, u32)>,
+    /// scratch of [`Self::rebuild`]: every event's bucket, in event order
+    buckets: Vec<u32>,
+    /// scratch of [`Self::rebuild`]: the next free place of every bucket
+    fill: Vec<u32>,
 }
 
 impl EventTable {
@@ -188,30 +208,54 @@ impl EventTable {
         (h & (self.start.len() as u64 - 2)) as usize
     }
 
-    fn build(events: &[VolumePhoton], cell: f32) -> EventTable {
-        let n_buckets = events.len().next_power_of_two();
-        let mut t = EventTable {
-            cell,
-            start: vec![0; n_buckets + 1],
-            order: vec![0; events.len()],
-        };
-        let buckets: Vec<usize> = events.iter().map(|e| t.bucket(t.cell_of(e.p))).collect();
-        for &b in &buckets {
-            t.start[b + 1] += 1;
+    /// The table of the events of `chunks` batches with cells `cell` wide, in the memory of
+    /// the previous table.
+    fn rebuild<'e>(
+        &mut self,
+        chunks: usize,
+        events: &impl Fn(usize) -> &'e [VolumePhoton],
+        cell: f32,
+    ) {
+        let total: usize = (0..chunks).map(|c| events(c).len()).sum();
+        let n_buckets = total.next_power_of_two();
+        self.cell = cell;
+        self.start.clear();
+        self.start.resize(n_buckets + 1, 0);
+        self.buckets.clear();
+        for c in 0..chunks {
+            for e in events(c) {
+                let b = self.bucket(self.cell_of(e.p));
+                self.buckets.push(b as u32);
+            }
+        }
+        for &b in &self.buckets {
+            self.start[b as usize + 1] += 1;
         }
         for b in 0..n_buckets {
-            t.start[b + 1] += t.start[b];
+            self.start[b + 1] += self.start[b];
         }
-        let mut fill = t.start.clone();
-        for (i, &b) in buckets.iter().enumerate() {
-            t.order[fill[b] as usize] = i as u32;
-            fill[b] += 1;
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.start);
+        self.order.clear();
+        self.order.resize(total, (0, 0));
+        let mut k = 0;
+        for c in 0..chunks {
+            for i in 0..events(c).len() {
+                let b = self.buckets[k] as usize;
+                k += 1;
+                self.order[self.fill[b] as usize] = (c as u32, i as u32);
+                self.fill[b] += 1;
+            }
         }
-        t
     }
 
     /// (Σ Φ p(ωo, ωi), count, checks) of the events within `r` of the visible point.
-    fn gather(&self, events: &[VolumePhoton], v: &VolumePoint, r: f32) -> (Rgb, u32, u64) {
+    fn gather<'e>(
+        &self,
+        events: &impl Fn(usize) -> &'e [VolumePhoton],
+        v: &VolumePoint,
+        r: f32,
+    ) -> (Rgb, u32, u64) {
         let phase = HenyeyGreenstein::new(v.g);
         let lo = self.cell_of(v.p - Vec3::splat(r));
         let hi = self.cell_of(v.p + Vec3::splat(r));
@@ -222,8 +266,9 @@ impl EventTable {
                 for x in lo[0]..=hi[0] {
                     let c = [x, y, z];
                     let b = self.bucket(c);
-                    for &i in &self.order[self.start[b] as usize..self.start[b + 1] as usize] {
-                        let e = &events[i as usize];
+                    for &(ch, i) in &self.order[self.start[b] as usize..self.start[b + 1] as usize]
+                    {
+                        let e = &events(ch as usize)[i as usize];
                         checks += 1;
                         // Buckets are shared by colliding cells: count an event in its own
                         // cell only.
@@ -293,7 +338,12 @@ mod tests {
             st.stats[i].radius = 0.05 + 0.3 * rng.uniform();
         }
         st.points[7].beta = Rgb::BLACK;
-        st.gather(&events);
+        // In three batches, one of them empty; the table is built twice, the second time in
+        // the memory of the first, after a gather of a different batch.
+        let batches: [&[VolumePhoton]; 3] = [&events[..7000], &[], &events[7000..]];
+        st.gather(1, |_| &events[..100]);
+        st.accum.fill((Rgb::BLACK, 0));
+        st.gather(3, |c| batches[c]);
         for i in 0..50 {
             let v = &st.points[i];
             let r = st.stats[i].radius;
