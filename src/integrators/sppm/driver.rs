@@ -596,7 +596,8 @@ impl<'a> Sppm<'a> {
         let mut batch_start = 0u64;
         while batch_start < ppi {
             let batch_end = (batch_start + GATHER_BATCH).min(ppi);
-            let Some(n) = self.trace_batch(iter, &shape, batch_start, batch_end, abort) else {
+            let Some(n) = self.trace_batch(iter, &shape, (batch_start, batch_end), volume, abort)
+            else {
                 self.accum.fill((Rgb::BLACK, 0));
                 return None;
             };
@@ -625,17 +626,17 @@ impl<'a> Sppm<'a> {
     }
 
     /// Photons `lo..hi` of `iter`, traced in parallel chunks into `self.chunks`: their hits
-    /// inside the grid. Returns how many chunks there are, `None` if abandoned.
+    /// inside the grid, and their volume events when `volume`. Returns how many chunks there
+    /// are, `None` if abandoned.
     fn trace_batch(
         &mut self,
         iter: u32,
         shape: &GridShape,
-        lo: u64,
-        hi: u64,
+        (lo, hi): (u64, u64),
+        volume: bool,
         abort: &Abort<'_>,
     ) -> Option<usize> {
         let (ctx, covered) = (&self.ctx, &self.covered);
-        let volume = self.vol.as_ref().is_some_and(|v| v.count() > 0);
         let n_lights = ctx.scene.lights.len();
         let n = (hi - lo).div_ceil(PHOTON_CHUNK as u64) as usize;
         let done = fresh_chunks(&mut self.chunks, n, n_lights)
