@@ -8,7 +8,7 @@
 //! [`Bvh::build`] returns and supplies the primitive test as a closure, which is
 //! monomorphised into the traversal loop (no dynamic dispatch).
 
-use super::stack::Stack;
+use super::stack::{prefetch, Stack};
 use crate::geometry::simd::F4;
 use crate::geometry::{gamma, Bounds3, Vec3};
 
@@ -392,10 +392,11 @@ const fn stack_size(w: usize) -> usize {
 
 /// Closest-hit walk of `W`-wide nodes (see [`Bvh::traverse_leaves`]).
 #[inline(always)]
-fn closest<const W: usize, const S: usize, F: FnMut(u32, u32, &mut f32) -> bool>(
+fn closest<const W: usize, const S: usize, F: FnMut(u32, u32, &mut f32) -> bool, P: Fn(u32, u32)>(
     nodes: &[WideNode<W>],
     rb: &RayBoxes,
     t_max: &mut f32,
+    warm: P,
     mut test: F,
 ) -> bool
 where
@@ -436,6 +437,12 @@ where
         while m != 0 {
             let j = m.trailing_zeros() as usize;
             m &= m - 1;
+            // Fetches start now and overlap the ordering and the nearer children's tests.
+            if node.count[j] > 0 {
+                warm(node.child[j], node.count[j]);
+            } else {
+                prefetch(nodes.as_ptr().wrapping_add(node.child[j] as usize));
+            }
             let mut k = n;
             while k > 0 && t[ord[k - 1] as usize] > t[j] {
                 ord[k] = ord[k - 1];
@@ -489,10 +496,11 @@ fn pop_within<const S: usize>(stack: &mut Stack<(u32, f32), S>, t_max: f32) -> O
 
 /// Any-hit walk of `W`-wide nodes (see [`Bvh::any_hit_leaves`]).
 #[inline(always)]
-fn any<const W: usize, const S: usize, F: FnMut(u32, u32, f32) -> bool>(
+fn any<const W: usize, const S: usize, F: FnMut(u32, u32, f32) -> bool, P: Fn(u32, u32)>(
     nodes: &[WideNode<W>],
     rb: &RayBoxes,
     t_max: f32,
+    warm: P,
     mut test: F,
 ) -> bool
 where
@@ -506,6 +514,19 @@ where
     loop {
         let node = &nodes[cur];
         let (_, mut mask) = rb.hit_wide(node, t_max);
+        if mask & mask.wrapping_sub(1) != 0 {
+            // Fetches of all hit children start before the first is tested.
+            let mut m = mask;
+            while m != 0 {
+                let j = m.trailing_zeros() as usize;
+                m &= m - 1;
+                if node.count[j] > 0 {
+                    warm(node.child[j], node.count[j]);
+                } else {
+                    prefetch(nodes.as_ptr().wrapping_add(node.child[j] as usize));
+                }
+            }
+        }
         let mut next = None;
         while mask != 0 {
             let j = mask.trailing_zeros() as usize;
@@ -530,25 +551,27 @@ where
 /// [`closest`] of 8-wide nodes, compiled with AVX (the leaf test inlines into it too).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn closest8<F: FnMut(u32, u32, &mut f32) -> bool>(
+fn closest8<F: FnMut(u32, u32, &mut f32) -> bool, P: Fn(u32, u32)>(
     nodes: &[WideNode<8>],
     rb: &RayBoxes,
     t_max: &mut f32,
+    warm: P,
     test: F,
 ) -> bool {
-    closest::<8, { stack_size(8) }, F>(nodes, rb, t_max, test)
+    closest::<8, { stack_size(8) }, F, P>(nodes, rb, t_max, warm, test)
 }
 
 /// [`any`] of 8-wide nodes, compiled with AVX.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn any8<F: FnMut(u32, u32, f32) -> bool>(
+fn any8<F: FnMut(u32, u32, f32) -> bool, P: Fn(u32, u32)>(
     nodes: &[WideNode<8>],
     rb: &RayBoxes,
     t_max: f32,
+    warm: P,
     test: F,
 ) -> bool {
-    any::<8, { stack_size(8) }, F>(nodes, rb, t_max, test)
+    any::<8, { stack_size(8) }, F, P>(nodes, rb, t_max, warm, test)
 }
 
 impl Bvh {
@@ -631,11 +654,26 @@ impl Bvh {
         t_max: &mut f32,
         test: F,
     ) -> bool {
+        self.traverse_leaves_warm(rb, t_max, |_, _| {}, test)
+    }
+
+    /// [`Self::traverse_leaves`] that calls `warm(child, count)` for a hit leaf some time
+    /// before it is tested (where a node has several hit children), for the caller to
+    /// prefetch the leaf's data; interior nodes are prefetched here.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    pub fn traverse_leaves_warm<F: FnMut(u32, u32, &mut f32) -> bool, P: Fn(u32, u32)>(
+        &self,
+        rb: &RayBoxes,
+        t_max: &mut f32,
+        warm: P,
+        test: F,
+    ) -> bool {
         match &self.wide {
-            WideNodes::Four(n) => closest::<4, { stack_size(4) }, F>(n, rb, t_max, test),
+            WideNodes::Four(n) => closest::<4, { stack_size(4) }, F, P>(n, rb, t_max, warm, test),
             // SAFETY: 8-wide nodes are built only where the processor has AVX.
             #[cfg(target_arch = "x86_64")]
-            WideNodes::Eight(n) => unsafe { closest8(n, rb, t_max, test) },
+            WideNodes::Eight(n) => unsafe { closest8(n, rb, t_max, warm, test) },
             #[cfg(not(target_arch = "x86_64"))]
             WideNodes::Eight(_) => unreachable!("8-wide nodes need AVX"),
         }
@@ -664,11 +702,24 @@ impl Bvh {
         t_max: f32,
         test: F,
     ) -> bool {
+        self.any_hit_leaves_warm(rb, t_max, |_, _| {}, test)
+    }
+
+    /// [`Self::any_hit_leaves`] with a leaf prefetch hook (see [`Self::traverse_leaves_warm`]).
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    pub fn any_hit_leaves_warm<F: FnMut(u32, u32, f32) -> bool, P: Fn(u32, u32)>(
+        &self,
+        rb: &RayBoxes,
+        t_max: f32,
+        warm: P,
+        test: F,
+    ) -> bool {
         match &self.wide {
-            WideNodes::Four(n) => any::<4, { stack_size(4) }, F>(n, rb, t_max, test),
+            WideNodes::Four(n) => any::<4, { stack_size(4) }, F, P>(n, rb, t_max, warm, test),
             // SAFETY: as in `traverse_leaves`.
             #[cfg(target_arch = "x86_64")]
-            WideNodes::Eight(n) => unsafe { any8(n, rb, t_max, test) },
+            WideNodes::Eight(n) => unsafe { any8(n, rb, t_max, warm, test) },
             #[cfg(not(target_arch = "x86_64"))]
             WideNodes::Eight(_) => unreachable!("8-wide nodes need AVX"),
         }

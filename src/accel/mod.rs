@@ -276,6 +276,15 @@ impl PrimSet {
         &self.info[i as usize]
     }
 
+    /// Prefetches the first triangle packet of a packet leaf (other leaves read their
+    /// primitives from the shapes, and are few).
+    #[inline(always)]
+    fn warm_leaf(&self, first: u32, count: u32) {
+        if count & PACKET_LEAF != 0 {
+            stack::prefetch(self.tri4.as_ptr().wrapping_add(first as usize));
+        }
+    }
+
     /// Number of primitives.
     pub fn len(&self) -> usize {
         self.info.len()
@@ -372,46 +381,53 @@ impl Geometry {
     ) -> bool {
         let rb = RayBoxes::new(ray.o, ray.d);
         let sh = RayShear::new(ray.d);
-        set.bvh.traverse_leaves(&rb, t_max, |first, count, t_max| {
-            if count & PACKET_LEAF != 0 {
-                let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
-                let mut found = false;
-                for pk in &set.tri4[packets] {
-                    let h = tri4_intersect(ray.o, &sh, *t_max, pk);
-                    let mut m = h.hit | h.fallback;
-                    // Lanes in order, as the scalar loop over the leaf would take them.
-                    while m != 0 {
-                        let j = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let res = if h.hit & (1 << j) != 0 {
-                            h.within(j, *t_max)
-                                .then(|| (h.t[j], h.b[0][j], h.b[1][j], h.b[2][j]))
-                        } else {
-                            let [p0, p1, p2] = pk.triangle(j);
-                            intersect_triangle(ray.o, &sh, *t_max, p0, p1, p2)
-                        };
-                        if let Some((t, b0, b1, b2)) = res {
-                            *t_max = t;
-                            *hit = Hit {
-                                t,
-                                b: [b0, b1, b2],
-                                prim: pk.prim[j],
-                                instance,
+        let warm = |first: u32, count: u32| set.warm_leaf(first, count);
+        set.bvh
+            .traverse_leaves_warm(&rb, t_max, warm, |first, count, t_max| {
+                if count & PACKET_LEAF != 0 {
+                    let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
+                    let mut found = false;
+                    for pk in &set.tri4[packets] {
+                        let h = tri4_intersect(ray.o, &sh, *t_max, pk);
+                        let mut m = h.hit | h.fallback;
+                        // Lanes in order, as the scalar loop over the leaf would take them.
+                        while m != 0 {
+                            let j = m.trailing_zeros() as usize;
+                            m &= m - 1;
+                            let res = if h.hit & (1 << j) != 0 {
+                                h.within(j, *t_max)
+                                    .then(|| (h.t[j], h.b[0][j], h.b[1][j], h.b[2][j]))
+                            } else {
+                                let [p0, p1, p2] = pk.triangle(j);
+                                intersect_triangle(ray.o, &sh, *t_max, p0, p1, p2)
                             };
-                            found = true;
+                            if let Some((t, b0, b1, b2)) = res {
+                                // The interaction reads the hit's info next: its fetch can
+                                // overlap the rest of the traversal.
+                                stack::prefetch(
+                                    set.info.as_ptr().wrapping_add(pk.prim[j] as usize),
+                                );
+                                *t_max = t;
+                                *hit = Hit {
+                                    t,
+                                    b: [b0, b1, b2],
+                                    prim: pk.prim[j],
+                                    instance,
+                                };
+                                found = true;
+                            }
                         }
                     }
+                    return found;
                 }
-                return found;
-            }
-            let mut found = false;
-            for i in first..first + count {
-                if self.hit_prim(set, i, ray, &sh, t_max, hit, instance) {
-                    found = true;
+                let mut found = false;
+                for i in first..first + count {
+                    if self.hit_prim(set, i, ray, &sh, t_max, hit, instance) {
+                        found = true;
+                    }
                 }
-            }
-            found
-        })
+                found
+            })
     }
 
     /// Closest-hit test of primitive `i` of `set` (see [`Self::intersect_set`]).
@@ -526,8 +542,9 @@ impl Geometry {
     fn occluded_set(&self, set: &PrimSet, ray: &Ray, skip: u32) -> bool {
         let rb = RayBoxes::new(ray.o, ray.d);
         let sh = RayShear::new(ray.d);
+        let warm = |first: u32, count: u32| set.warm_leaf(first, count);
         set.bvh
-            .any_hit_leaves(&rb, ray.t_max, |first, count, t_max| {
+            .any_hit_leaves_warm(&rb, ray.t_max, warm, |first, count, t_max| {
                 if count & PACKET_LEAF != 0 {
                     let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
                     // A plain loop over a helper forced inline: as an iterator adaptor the

@@ -40,6 +40,29 @@ impl<T: Copy, const N: usize> Stack<T, N> {
     }
 }
 
+/// Asks the processor to bring the cache lines of `*p` into L1 ahead of their use (a hint:
+/// it never faults, whatever the address). Traversal issues it for the nodes it pushes, whose
+/// fetch would otherwise wait until they are popped: on a tree larger than the caches each
+/// node visited is a dependent miss.
+#[inline(always)]
+#[allow(unsafe_code)]
+pub fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = p.cast::<i8>();
+        let mut off = 0;
+        while off < std::mem::size_of::<T>() {
+            // SAFETY: a prefetch reads nothing architecturally and cannot fault; the
+            // address is only computed (`wrapping_add`), never dereferenced.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(off)) };
+            off += 64;
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
