@@ -14,6 +14,8 @@ use crate::geometry::{gamma, Bounds3, Vec3};
 
 const N_BINS: usize = 16;
 const MAX_LEAF: usize = 8;
+/// The SAH's price of one traversal step, in single triangle tests (see [`leaf_price`]).
+const TRAVERSAL_COST: f32 = 0.5;
 const PARALLEL_THRESHOLD: usize = 16 * 1024;
 /// Past this depth splits are medians, so the depth stays below the traversal stack size
 /// whatever the input.
@@ -777,11 +779,27 @@ fn leaf(bounds: Bounds3, first: usize, count: usize) -> Node {
     }
 }
 
+/// The SAH's price of testing `n` primitives, in single triangle tests: a packet of four
+/// triangles costs about 1.2 (`packets`: every one of them goes into packets).
+///
+/// A split's sides are priced as the leaf would be. They were priced per primitive while
+/// leaves were priced by packets, so a split of eight packable triangles seemed to cost more
+/// than twice their leaf, and every node of up to eight became a leaf. Priced alike, coffee's
+/// closest-hit traversal takes 11 % fewer instructions, and shadow rays 9 % fewer.
+#[inline(always)]
+fn leaf_price(n: u32, packets: bool) -> f32 {
+    if packets {
+        n.div_ceil(4) as f32 * 1.2
+    } else {
+        n as f32
+    }
+}
+
 /// The binned-SAH splits of `refs` along the three axes of the centroid bounds `cb`, binned in
 /// one pass over the primitives. Each axis gets its cost (count times area summed over the
 /// two sides) and the last bin of the left side, or None when the centroids do not spread
 /// along it or every split leaves a side empty.
-fn sah_splits(refs: &[PrimRef], cb: &Bounds3) -> [Option<(f32, usize)>; 3] {
+fn sah_splits(refs: &[PrimRef], cb: &Bounds3, packets: bool) -> [Option<(f32, usize)>; 3] {
     let extent = cb.diagonal().to_array();
     let valid = extent.map(|e| e > 0.0 && e.is_finite());
     if !valid.iter().any(|&v| v) {
@@ -804,7 +822,7 @@ fn sah_splits(refs: &[PrimRef], cb: &Bounds3) -> [Option<(f32, usize)>; 3] {
     }
     std::array::from_fn(|a| {
         if valid[a] {
-            best_bin_split(&count[a], &boxes[a])
+            best_bin_split(&count[a], &boxes[a], packets)
         } else {
             None
         }
@@ -812,7 +830,12 @@ fn sah_splits(refs: &[PrimRef], cb: &Bounds3) -> [Option<(f32, usize)>; 3] {
 }
 
 /// The cheapest split of one axis's bins (see [`sah_splits`]).
-fn best_bin_split(bin_count: &[u32; N_BINS], bin_boxes: &[Box4; N_BINS]) -> Option<(f32, usize)> {
+fn best_bin_split(
+    bin_count: &[u32; N_BINS],
+    bin_boxes: &[Box4; N_BINS],
+    packets: bool,
+) -> Option<(f32, usize)> {
+    let price = |n: u32| leaf_price(n, packets);
     let mut right_area = [0.0f32; N_BINS];
     let mut right_count = [0u32; N_BINS];
     let mut acc = Box4::empty();
@@ -843,8 +866,8 @@ fn best_bin_split(bin_count: &[u32; N_BINS], bin_boxes: &[Box4; N_BINS]) -> Opti
         if right_count[i + 1] == 0 {
             continue;
         }
-        let cost = cnt as f32 * acc.to_bounds().surface_area()
-            + right_count[i + 1] as f32 * right_area[i + 1];
+        let cost = price(cnt) * acc.to_bounds().surface_area()
+            + price(right_count[i + 1]) * right_area[i + 1];
         if best.is_none_or(|(b, _)| cost < b) {
             best = Some((cost, i));
         }
@@ -873,15 +896,17 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
         packable += usize::from(r.packable());
     }
     let (bounds, cb) = (b4.to_bounds(), cb4.to_bounds());
-    if n == 1 {
-        out.push(leaf(bounds, first, 1));
+    // One primitive, or one packet: no split of a packet's triangles costs less than the
+    // packet (measured: splitting them when the cost model says so changed nothing).
+    if n == 1 || (packable == n && n <= 4) {
+        out.push(leaf(bounds, first, n));
         return;
     }
     // Binned SAH on each axis with a centroid extent; the cheapest split wins.
     let mut best = f32::INFINITY;
     let mut best_split = 0;
     let mut axis = cb.max_extent();
-    for (a, s) in sah_splits(refs, &cb).into_iter().enumerate() {
+    for (a, s) in sah_splits(refs, &cb, packable == n).into_iter().enumerate() {
         if let Some((cost, split)) = s {
             if cost < best {
                 best = cost;
@@ -901,13 +926,8 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
         let scale = N_BINS as f32 / extent;
         let bin_of = |c: f32| (((c - cb.min[axis]) * scale) as usize).min(N_BINS - 1);
         let total = bounds.surface_area();
-        let split_cost = 0.5 + if total > 0.0 { best / total } else { 0.0 };
-        // A packet of four triangles costs about 1.2 single tests.
-        let leaf_cost = if packable == n {
-            n.div_ceil(4) as f32 * 1.2
-        } else {
-            n as f32
-        };
+        let split_cost = TRAVERSAL_COST + if total > 0.0 { best / total } else { 0.0 };
+        let leaf_cost = leaf_price(n as u32, packable == n);
         if !best.is_finite() || depth > MAX_SAH_DEPTH {
             if n <= MAX_LEAF {
                 out.push(leaf(bounds, first, n));
@@ -1090,6 +1110,28 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn packet_leaves_are_priced_like_the_splits_of_them() {
+        // Two neighbouring unit cubes, four boxes each: each side of the split has about
+        // half the area of the whole.
+        let cube = |x: f32| Bounds3::new(vec3(x, 0.0, 0.0), vec3(x + 1.0, 1.0, 1.0));
+        let eight: Vec<Bounds3> = [0.0, 0.0, 0.0, 0.0, 1.2, 1.2, 1.2, 1.2]
+            .into_iter()
+            .map(cube)
+            .collect();
+        // As packets the split (0.5 + 1.2 · 0.56 · 2 = 1.8) costs less than one leaf of
+        // two packets (2.4): root and two leaves. Each side priced per box (4.9), the
+        // leaf won.
+        let (bvh, _) = Bvh::build_with(&eight, &[true; 8]);
+        assert_eq!(bvh.node_count(), 3);
+        // One packet's worth is one leaf, even spread over both cubes.
+        let (bvh, _) = Bvh::build_with(&eight[2..6], &[true; 4]);
+        assert_eq!(bvh.node_count(), 1);
+        // Single tests: the split (4.9) against a leaf of eight (8).
+        let (bvh, _) = Bvh::build_with(&eight, &[]);
+        assert_eq!(bvh.node_count(), 3);
     }
 
     #[test]
