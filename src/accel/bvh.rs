@@ -12,7 +12,13 @@ use super::stack::{prefetch, Stack};
 use crate::geometry::simd::F4;
 use crate::geometry::{gamma, Bounds3, Vec3};
 
+/// SAH bins per axis: more for large nodes, whose splits shape the upper tree that every
+/// ray walks (binning them is linear in the primitives either way), fewer for the many small
+/// nodes, whose cost is the bins' own.
 const N_BINS: usize = 16;
+const N_BINS_LARGE: usize = 32;
+/// Nodes of at least this many primitives get [`N_BINS_LARGE`] bins.
+const LARGE_NODE: usize = 256;
 const MAX_LEAF: usize = 8;
 /// The SAH's price of one traversal step, in single triangle tests (see [`leaf_price`]).
 const TRAVERSAL_COST: f32 = 0.5;
@@ -799,23 +805,27 @@ fn leaf_price(n: u32, packets: bool) -> f32 {
 /// one pass over the primitives. Each axis gets its cost (count times area summed over the
 /// two sides) and the last bin of the left side, or None when the centroids do not spread
 /// along it or every split leaves a side empty.
-fn sah_splits(refs: &[PrimRef], cb: &Bounds3, packets: bool) -> [Option<(f32, usize)>; 3] {
+fn sah_splits<const B: usize>(
+    refs: &[PrimRef],
+    cb: &Bounds3,
+    packets: bool,
+) -> [Option<(f32, usize)>; 3] {
     let extent = cb.diagonal().to_array();
     let valid = extent.map(|e| e > 0.0 && e.is_finite());
     if !valid.iter().any(|&v| v) {
         return [None; 3];
     }
     // An axis without extent gets bins it does not use (its scale may be infinite).
-    let scale = extent.map(|e| N_BINS as f32 / e);
+    let scale = extent.map(|e| B as f32 / e);
     let scale = F4::load(&[scale[0], scale[1], scale[2], 0.0]);
     let min = F4::load(&[cb.min.x, cb.min.y, cb.min.z, 0.0]);
-    let mut count = [[0u32; N_BINS]; 3];
-    let mut boxes = [[Box4::empty(); N_BINS]; 3];
+    let mut count = [[0u32; B]; 3];
+    let mut boxes = [[Box4::empty(); B]; 3];
     for r in refs {
-        // In [0, N_BINS] on the axes that are used, as the partition's `as usize` gives.
+        // In [0, B] on the axes that are used, as the partition's `as usize` gives.
         let t = ((r.centroid - min) * scale).trunc_i32();
         for a in 0..3 {
-            let b = (t[a] as u32 as usize).min(N_BINS - 1);
+            let b = (t[a] as u32 as usize).min(B - 1);
             count[a][b] += 1;
             boxes[a][b] = boxes[a][b].union(r.b);
         }
@@ -830,21 +840,21 @@ fn sah_splits(refs: &[PrimRef], cb: &Bounds3, packets: bool) -> [Option<(f32, us
 }
 
 /// The cheapest split of one axis's bins (see [`sah_splits`]).
-fn best_bin_split(
-    bin_count: &[u32; N_BINS],
-    bin_boxes: &[Box4; N_BINS],
+fn best_bin_split<const B: usize>(
+    bin_count: &[u32; B],
+    bin_boxes: &[Box4; B],
     packets: bool,
 ) -> Option<(f32, usize)> {
     let price = |n: u32| leaf_price(n, packets);
-    let mut right_area = [0.0f32; N_BINS];
-    let mut right_count = [0u32; N_BINS];
+    let mut right_area = [0.0f32; B];
+    let mut right_count = [0u32; B];
     let mut acc = Box4::empty();
     let mut cnt = 0;
     // An empty bin changes neither box nor count, so its area is its neighbour's, and a
     // split after it costs exactly what the split before it costs (which `<` keeps): small
     // nodes, whose bins are mostly empty, skip those areas.
-    for i in (1..N_BINS).rev() {
-        if bin_count[i] == 0 && i + 1 < N_BINS {
+    for i in (1..B).rev() {
+        if bin_count[i] == 0 && i + 1 < B {
             right_area[i] = right_area[i + 1];
             right_count[i] = cnt;
             continue;
@@ -857,7 +867,7 @@ fn best_bin_split(
     let mut best: Option<(f32, usize)> = None;
     let mut acc = Box4::empty();
     let mut cnt = 0;
-    for i in 0..N_BINS - 1 {
+    for i in 0..B - 1 {
         if bin_count[i] == 0 {
             continue;
         }
@@ -906,7 +916,17 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
     let mut best = f32::INFINITY;
     let mut best_split = 0;
     let mut axis = cb.max_extent();
-    for (a, s) in sah_splits(refs, &cb, packable == n).into_iter().enumerate() {
+    let bins = if n >= LARGE_NODE {
+        N_BINS_LARGE
+    } else {
+        N_BINS
+    };
+    let splits = if bins == N_BINS_LARGE {
+        sah_splits::<N_BINS_LARGE>(refs, &cb, packable == n)
+    } else {
+        sah_splits::<N_BINS>(refs, &cb, packable == n)
+    };
+    for (a, s) in splits.into_iter().enumerate() {
         if let Some((cost, split)) = s {
             if cost < best {
                 best = cost;
@@ -923,8 +943,8 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
         }
         (n / 2, false)
     } else {
-        let scale = N_BINS as f32 / extent;
-        let bin_of = |c: f32| (((c - cb.min[axis]) * scale) as usize).min(N_BINS - 1);
+        let scale = bins as f32 / extent;
+        let bin_of = |c: f32| (((c - cb.min[axis]) * scale) as usize).min(bins - 1);
         let total = bounds.surface_area();
         let split_cost = TRAVERSAL_COST + if total > 0.0 { best / total } else { 0.0 };
         let leaf_cost = leaf_price(n as u32, packable == n);
