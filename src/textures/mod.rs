@@ -388,12 +388,30 @@ impl Textures {
     }
 
     /// Evaluate a float texture.
+    #[inline]
     pub fn eval_float(&self, id: u32, ctx: &TexCtx) -> f32 {
+        // Constants (most material parameters) inline into the material; the rest is a call.
+        match &self.floats[id as usize] {
+            Texture::Constant(v) => *v,
+            _ => self.eval_float_varying(id, ctx),
+        }
+    }
+
+    fn eval_float_varying(&self, id: u32, ctx: &TexCtx) -> f32 {
         eval(&self.floats, self, id, ctx, &|t, i, c| t.eval_float(i, c))
     }
 
     /// Evaluate a spectrum texture.
+    #[inline]
     pub fn eval_rgb(&self, id: u32, ctx: &TexCtx) -> Rgb {
+        // As in `eval_float`.
+        match &self.spectra[id as usize] {
+            Texture::Constant(v) => *v,
+            _ => self.eval_rgb_varying(id, ctx),
+        }
+    }
+
+    fn eval_rgb_varying(&self, id: u32, ctx: &TexCtx) -> Rgb {
         match &self.spectra[id as usize] {
             Texture::Marble {
                 w2t,
