@@ -504,11 +504,10 @@ fn pop_within<const S: usize>(stack: &mut Stack<(u32, f32), S>, t_max: f32) -> O
 
 /// Any-hit walk of `W`-wide nodes (see [`Bvh::any_hit_leaves`]).
 #[inline(always)]
-fn any<const W: usize, const S: usize, F: FnMut(u32, u32, f32) -> bool, P: Fn(u32, u32)>(
+fn any<const W: usize, const S: usize, F: FnMut(u32, u32, f32) -> bool>(
     nodes: &[WideNode<W>],
     rb: &RayBoxes,
     t_max: f32,
-    warm: P,
     mut test: F,
 ) -> bool
 where
@@ -522,19 +521,6 @@ where
     loop {
         let node = &nodes[cur];
         let (_, mut mask) = rb.hit_wide(node, t_max);
-        if mask & mask.wrapping_sub(1) != 0 {
-            // Fetches of all hit children start before the first is tested.
-            let mut m = mask;
-            while m != 0 {
-                let j = m.trailing_zeros() as usize;
-                m &= m - 1;
-                if node.count[j] > 0 {
-                    warm(node.child[j], node.count[j]);
-                } else {
-                    prefetch(nodes.as_ptr().wrapping_add(node.child[j] as usize));
-                }
-            }
-        }
         let mut next = None;
         while mask != 0 {
             let j = mask.trailing_zeros() as usize;
@@ -546,6 +532,10 @@ where
             } else if next.is_none() {
                 next = Some(node.child[j]);
             } else {
+                // Its fetch overlaps the walk below `next` (on a tree larger than the caches
+                // each node is a dependent miss). Leaves are tested at once: prefetching
+                // them took more instructions than it saved time.
+                prefetch(nodes.as_ptr().wrapping_add(node.child[j] as usize));
                 stack.push(node.child[j]);
             }
         }
@@ -572,14 +562,13 @@ fn closest8<F: FnMut(u32, u32, &mut f32) -> bool, P: Fn(u32, u32)>(
 /// [`any`] of 8-wide nodes, compiled with AVX.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn any8<F: FnMut(u32, u32, f32) -> bool, P: Fn(u32, u32)>(
+fn any8<F: FnMut(u32, u32, f32) -> bool>(
     nodes: &[WideNode<8>],
     rb: &RayBoxes,
     t_max: f32,
-    warm: P,
     test: F,
 ) -> bool {
-    any::<8, { stack_size(8) }, F, P>(nodes, rb, t_max, warm, test)
+    any::<8, { stack_size(8) }, F>(nodes, rb, t_max, test)
 }
 
 impl Bvh {
@@ -710,24 +699,11 @@ impl Bvh {
         t_max: f32,
         test: F,
     ) -> bool {
-        self.any_hit_leaves_warm(rb, t_max, |_, _| {}, test)
-    }
-
-    /// [`Self::any_hit_leaves`] with a leaf prefetch hook (see [`Self::traverse_leaves_warm`]).
-    #[inline(always)]
-    #[allow(unsafe_code)]
-    pub fn any_hit_leaves_warm<F: FnMut(u32, u32, f32) -> bool, P: Fn(u32, u32)>(
-        &self,
-        rb: &RayBoxes,
-        t_max: f32,
-        warm: P,
-        test: F,
-    ) -> bool {
         match &self.wide {
-            WideNodes::Four(n) => any::<4, { stack_size(4) }, F, P>(n, rb, t_max, warm, test),
+            WideNodes::Four(n) => any::<4, { stack_size(4) }, F>(n, rb, t_max, test),
             // SAFETY: as in `traverse_leaves`.
             #[cfg(target_arch = "x86_64")]
-            WideNodes::Eight(n) => unsafe { any8(n, rb, t_max, warm, test) },
+            WideNodes::Eight(n) => unsafe { any8(n, rb, t_max, test) },
             #[cfg(not(target_arch = "x86_64"))]
             WideNodes::Eight(_) => unreachable!("8-wide nodes need AVX"),
         }

@@ -542,9 +542,8 @@ impl Geometry {
     fn occluded_set(&self, set: &PrimSet, ray: &Ray, skip: u32) -> bool {
         let rb = RayBoxes::new(ray.o, ray.d);
         let sh = RayShear::new(ray.d);
-        let warm = |first: u32, count: u32| set.warm_leaf(first, count);
         set.bvh
-            .any_hit_leaves_warm(&rb, ray.t_max, warm, |first, count, t_max| {
+            .any_hit_leaves(&rb, ray.t_max, |first, count, t_max| {
                 if count & PACKET_LEAF != 0 {
                     let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
                     // A plain loop over a helper forced inline: as an iterator adaptor the
