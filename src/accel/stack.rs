@@ -1,6 +1,8 @@
 //! The traversal stack: a fixed array that is not initialised before use. A zeroed
 //! `[(u32, f32); 96]` cost a 768-byte `memset` per ray (about 5 % of the instructions of an
 //! incoherent closest-hit query); this one writes only the entries it pushes.
+//!
+//! Also the prefetch hint that traversal gives for the nodes and leaves it will visit next.
 
 use std::mem::MaybeUninit;
 
