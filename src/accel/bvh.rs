@@ -892,15 +892,11 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
     let mut best = f32::INFINITY;
     let mut best_split = 0;
     let mut axis = cb.max_extent();
-    let bins = if n >= LARGE_NODE {
-        N_BINS_LARGE
+    let (bins, splits) = if n >= LARGE_NODE {
+        let s = sah_splits::<N_BINS_LARGE>(refs, &cb, packable == n);
+        (N_BINS_LARGE, s)
     } else {
-        N_BINS
-    };
-    let splits = if bins == N_BINS_LARGE {
-        sah_splits::<N_BINS_LARGE>(refs, &cb, packable == n)
-    } else {
-        sah_splits::<N_BINS>(refs, &cb, packable == n)
+        (N_BINS, sah_splits::<N_BINS>(refs, &cb, packable == n))
     };
     for (a, s) in splits.into_iter().enumerate() {
         if let Some((cost, split)) = s {
