@@ -957,7 +957,12 @@ struct Side {
 impl Side {
     #[inline(always)]
     fn admits(self, l: &Lobe) -> bool {
-        let lf = l.flags();
+        self.admits_flags(l.flags())
+    }
+
+    /// [`Self::admits`] for a lobe's flags.
+    #[inline(always)]
+    fn admits_flags(self, lf: u8) -> bool {
         let both = REFLECTION | TRANSMISSION;
         if lf & both != both && self.reflect != self.shading_reflect {
             return false;
@@ -1152,6 +1157,77 @@ impl BsdfRef<'_> {
             pdf,
             flags: s.flags,
         })
+    }
+}
+
+/// A BSDF seen from one outgoing direction, evaluated for many incident ones (the photons
+/// near a visible point): the local ωo, its side of the geometric normal and which lobes
+/// each pair of sides admits are found once, and [`Self::f`] is [`BsdfRef::f`] bit for bit.
+#[derive(Clone, Copy, Debug)]
+pub struct OutgoingBsdf<'a> {
+    bsdf: BsdfRef<'a>,
+    /// ωo in the shading frame
+    wo: Vec3,
+    /// ωo · ng (world)
+    wo_ng: f32,
+    /// The lobes (bit i: lobe i) that match the flags and that [`Side`] admits, indexed by
+    /// `reflect << 1 | shading_reflect`.
+    admitted: [u8; 4],
+}
+
+impl<'a> BsdfRef<'a> {
+    /// This BSDF seen from world direction `wo_w`, restricted to the lobes matching `flags`;
+    /// `None` when it has more than [`MAX_LOBES`] lobes (which no [`Bsdf`] has).
+    #[inline]
+    pub fn outgoing(&self, wo_w: Vec3, flags: u8) -> Option<OutgoingBsdf<'a>> {
+        if self.lobes.len() > MAX_LOBES {
+            return None;
+        }
+        let mut admitted = [0u8; 4];
+        for (i, l) in self.lobes.iter().enumerate() {
+            if !l.matches(flags) {
+                continue;
+            }
+            let lf = l.flags();
+            for (k, a) in admitted.iter_mut().enumerate() {
+                let side = Side {
+                    reflect: k & 2 != 0,
+                    shading_reflect: k & 1 != 0,
+                };
+                if side.admits_flags(lf) {
+                    *a |= 1 << i;
+                }
+            }
+        }
+        Some(OutgoingBsdf {
+            bsdf: *self,
+            wo: self.geo.frame.to_local(wo_w),
+            wo_ng: wo_w.dot(self.geo.ng),
+            admitted,
+        })
+    }
+}
+
+impl OutgoingBsdf<'_> {
+    /// [`BsdfRef::f`] for the outgoing direction and flags given to [`BsdfRef::outgoing`].
+    #[inline]
+    pub fn f(&self, wi_w: Vec3) -> Rgb {
+        if self.wo.z == 0.0 {
+            return Rgb::BLACK;
+        }
+        let b = &self.bsdf;
+        let wi = b.geo.frame.to_local(wi_w);
+        let reflect = wi_w.dot(b.geo.ng) * self.wo_ng > 0.0;
+        let k = (reflect as usize) << 1 | same_hemisphere(self.wo, wi) as usize;
+        let mut m = self.admitted[k];
+        let mut f = Rgb::BLACK;
+        // Lobes in order, as BsdfRef::f adds them.
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            f += b.lobes[i].f(self.wo, wi, b.mode);
+        }
+        f
     }
 }
 

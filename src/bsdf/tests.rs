@@ -340,3 +340,48 @@ fn reflection_lobes_of_equal_indices_are_left_out() {
     };
     assert!(!other.reflects_nothing());
 }
+
+#[test]
+fn outgoing_bsdf_is_bsdf_f_bit_for_bit() {
+    // Every case, with the shading normal tilted off the geometric one (so that the two
+    // sides disagree for some pairs), for lobe subsets and random ωo, ωi on both sides.
+    let ng = vec3(0.0, 0.0, 1.0);
+    let ns = vec3(0.35, -0.2, 1.0).normalize();
+    let mut all = cases();
+    let mixed: Vec<Lobe> = all
+        .iter()
+        .flat_map(|(_, l)| l.iter().copied())
+        .take(MAX_LOBES)
+        .collect();
+    all.push(("mixed", mixed));
+    let mut rng = Rng::new(23);
+    let mut admitted = 0;
+    for (name, lobes) in &all {
+        for mode in [TransportMode::Radiance, TransportMode::Importance] {
+            let mut b = Bsdf::new(ns, Frame::from_z(ns).x, ng, mode);
+            for l in lobes {
+                b.add(*l);
+            }
+            let v = b.view();
+            for flags in [
+                ALL,
+                REFLECTION | GLOSSY | DIFFUSE,
+                TRANSMISSION | GLOSSY | DIFFUSE,
+            ] {
+                for _ in 0..40 {
+                    let wo = crate::sampling::uniform_sample_sphere(rng.uniform2());
+                    let o = v.outgoing(wo, flags).unwrap();
+                    for _ in 0..40 {
+                        let wi = crate::sampling::uniform_sample_sphere(rng.uniform2());
+                        let (a, e) = (o.f(wi), v.f(wo, wi, flags));
+                        let bits = |c: Rgb| [c[0].to_bits(), c[1].to_bits(), c[2].to_bits()];
+                        assert_eq!(bits(a), bits(e), "{name}: {wo:?} {wi:?} flags {flags}");
+                        admitted += usize::from(!e.is_black());
+                    }
+                }
+            }
+        }
+    }
+    // The comparison is not vacuous: most pairs have a value.
+    assert!(admitted > 20_000, "{admitted}");
+}

@@ -20,7 +20,7 @@
 use super::grid::GridShape;
 use super::photon_pass::PhotonStats;
 use super::VisiblePoint;
-use crate::bsdf::{BsdfRef, Lobe, TransportMode, ALL};
+use crate::bsdf::{BsdfRef, Lobe, OutgoingBsdf, TransportMode, ALL};
 use crate::geometry::{Vec3, INV_PI};
 use crate::spectrum::Rgb;
 use rayon::prelude::*;
@@ -274,30 +274,47 @@ pub fn gather(
 /// One visible point's sums over the photons of its cells (see [`gather`]).
 struct Deposit<'a> {
     vp: &'a VisiblePoint,
-    bsdf: BsdfRef<'a>,
     r2: f32,
     ng: Vec3,
     wo_ng: f32,
-    diffuse: Option<Rgb>,
+    bsdf: PhotonBsdf<'a>,
     phi: Rgb,
     sum_beta_reflect: Rgb,
     m: u32,
 }
 
+/// How a visible point's BSDF weighs its photons.
+enum PhotonBsdf<'a> {
+    /// Lambertian lobes only, of summed reflectance r: f = r/π for every photon on the
+    /// reflecting side, so the photons' β are summed and multiplied once.
+    Diffuse(Rgb),
+    /// Any other BSDF, with what depends on ωo found once.
+    Outgoing(OutgoingBsdf<'a>),
+    /// More lobes than [`OutgoingBsdf`] takes (no BSDF has that many).
+    General(BsdfRef<'a>),
+}
+
 impl<'a> Deposit<'a> {
     fn new(vp: &'a VisiblePoint, lobes: &'a [Lobe], radius: f32) -> Deposit<'a> {
         let ng = vp.geo.ng;
+        let full = BsdfRef {
+            geo: &vp.geo,
+            lobes,
+            mode: TransportMode::Radiance,
+        };
+        let bsdf = match lambertian_only(lobes) {
+            Some(r) => PhotonBsdf::Diffuse(r),
+            None => match full.outgoing(vp.wo, ALL) {
+                Some(o) => PhotonBsdf::Outgoing(o),
+                None => PhotonBsdf::General(full),
+            },
+        };
         Deposit {
             vp,
-            bsdf: BsdfRef {
-                geo: &vp.geo,
-                lobes,
-                mode: TransportMode::Radiance,
-            },
             r2: radius * radius,
             ng,
             wo_ng: vp.wo.dot(ng),
-            diffuse: lambertian_only(lobes),
+            bsdf,
             phi: Rgb::BLACK,
             sum_beta_reflect: Rgb::BLACK,
             m: 0,
@@ -313,22 +330,23 @@ impl<'a> Deposit<'a> {
                 continue;
             }
             self.m += 1;
-            match self.diffuse {
-                Some(_) => {
+            match &self.bsdf {
+                PhotonBsdf::Diffuse(_) => {
                     // Lambertian lobes reflect only: f = Σr/π when ωi and ωo are on the
                     // same side of the geometric normal (and ωo is not grazing).
                     if h.wi.dot(self.ng) * self.wo_ng > 0.0 {
                         self.sum_beta_reflect += h.beta;
                     }
                 }
-                None => self.phi += h.beta * self.bsdf.f(vp.wo, h.wi, ALL),
+                PhotonBsdf::Outgoing(o) => self.phi += h.beta * o.f(h.wi),
+                PhotonBsdf::General(b) => self.phi += h.beta * b.f(vp.wo, h.wi, ALL),
             }
         }
     }
 
     fn finish(self) -> (Rgb, u32) {
         let mut phi = self.phi;
-        if let Some(r) = self.diffuse {
+        if let PhotonBsdf::Diffuse(r) = self.bsdf {
             if self.vp.wo.dot(self.vp.geo.frame.z) != 0.0 {
                 phi += self.sum_beta_reflect * (r * INV_PI);
             }
