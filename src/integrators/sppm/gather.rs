@@ -471,4 +471,70 @@ mod tests {
             );
         }
     }
+
+    #[test]
+    fn covered_cells_hold_every_cell_of_every_box() {
+        // Every cell a visible point's box covers is marked; cells far from all boxes mostly
+        // are not (a hash collision may mark one).
+        let mut rng = Rng::new(9);
+        let n = vec3(0.0, 0.0, 1.0);
+        let frame = Bsdf::new(n, vec3(1.0, 0.0, 0.0), n, TransportMode::Radiance).geo;
+        let vps: Vec<VisiblePoint> = (0..300)
+            .map(|i| VisiblePoint {
+                // Black points (no visible point) in a far corner must not mark their cells.
+                p: if i % 10 == 0 {
+                    vec3(0.95, 0.95, 0.95)
+                } else {
+                    vec3(rng.uniform() * 0.5, rng.uniform() * 0.5, rng.uniform())
+                },
+                wo: n,
+                beta: if i % 10 == 0 { Rgb::BLACK } else { Rgb::WHITE },
+                geo: frame,
+                lobe_start: 0,
+                lobe_count: 0,
+                tile: 0,
+                footprint: 0.0,
+                ld: Rgb::BLACK,
+            })
+            .collect();
+        let radii: Vec<f32> = (0..vps.len())
+            .map(|_| 0.01 + 0.03 * rng.uniform())
+            .collect();
+        let mut all = vps.clone();
+        all.push(VisiblePoint {
+            p: Vec3::splat(1.0),
+            ..vps[1]
+        });
+        // A hash table far larger than the covered cells (the grid sizes it by the pixel count).
+        let shape = GridShape::new(1 << 17, &|i: usize| all.get(i).map(|v| (v.p, 0.04))).unwrap();
+        let mut covered = CoveredCells::default();
+        assert!(!covered.contains([0, 0, 0]));
+        covered.build(&shape, &vps, &radii);
+        let mut marked = std::collections::HashSet::new();
+        for (vp, &r) in vps.iter().zip(&radii).filter(|(v, _)| !v.beta.is_black()) {
+            let (lo, hi) = shape.cell_range(vp.p, r);
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        assert!(covered.contains([x, y, z]), "{x} {y} {z}");
+                        marked.insert([x, y, z]);
+                    }
+                }
+            }
+        }
+        let res = shape.to_grid(Vec3::splat(1.0)).0;
+        let (mut far, mut false_marks) = (0, 0);
+        for z in 0..=res[2] {
+            for y in 0..=res[1] {
+                for x in 0..=res[0] {
+                    if !marked.contains(&[x, y, z]) {
+                        far += 1;
+                        false_marks += usize::from(covered.contains([x, y, z]));
+                    }
+                }
+            }
+        }
+        assert!(far > 1000, "{far}");
+        assert!(false_marks * 4 < far, "{false_marks} of {far}");
+    }
 }
