@@ -321,27 +321,45 @@ impl<'a> Deposit<'a> {
         }
     }
 
-    /// Adds the photons of `hits` (a bucket) that lie in `cell` and within the radius.
+    /// Adds the photons of `hits` (a bucket) that lie in `cell` and within the radius (one
+    /// loop per kind of BSDF, so that the diffuse one stays a plain sum).
     #[inline]
     fn add(&mut self, hits: &[PhotonHit], cell: [i32; 3]) {
-        let vp = self.vp;
-        for h in hits {
-            if h.cell != cell || h.p.distance_squared(vp.p) > self.r2 {
-                continue;
-            }
-            self.m += 1;
-            match &self.bsdf {
-                PhotonBsdf::Diffuse(_) => {
-                    // Lambertian lobes reflect only: f = Σr/π when ωi and ωo are on the
-                    // same side of the geometric normal (and ωo is not grazing).
+        let (p, r2) = (self.vp.p, self.r2);
+        let outside = move |h: &&PhotonHit| h.cell != cell || h.p.distance_squared(p) > r2;
+        let near = hits.iter().filter(move |h| !outside(h));
+        let mut m = 0;
+        match &self.bsdf {
+            PhotonBsdf::Diffuse(_) => {
+                // Lambertian lobes reflect only: f = Σr/π when ωi and ωo are on the same
+                // side of the geometric normal (and ωo is not grazing).
+                let mut sum = self.sum_beta_reflect;
+                for h in near {
+                    m += 1;
                     if h.wi.dot(self.ng) * self.wo_ng > 0.0 {
-                        self.sum_beta_reflect += h.beta;
+                        sum += h.beta;
                     }
                 }
-                PhotonBsdf::Outgoing(o) => self.phi += h.beta * o.f(h.wi),
-                PhotonBsdf::General(b) => self.phi += h.beta * b.f(vp.wo, h.wi, ALL),
+                self.sum_beta_reflect = sum;
+            }
+            PhotonBsdf::Outgoing(o) => {
+                let mut phi = self.phi;
+                for h in near {
+                    m += 1;
+                    phi += h.beta * o.f(h.wi);
+                }
+                self.phi = phi;
+            }
+            PhotonBsdf::General(b) => {
+                let mut phi = self.phi;
+                for h in near {
+                    m += 1;
+                    phi += h.beta * b.f(self.vp.wo, h.wi, ALL);
+                }
+                self.phi = phi;
             }
         }
+        self.m += m;
     }
 
     fn finish(self) -> (Rgb, u32) {
