@@ -179,11 +179,18 @@ impl CoveredCells {
         self.shift = 64 - n.trailing_zeros();
         self.bits.clear();
         self.bits.resize(n.div_ceil(64), 0);
+        // Neighbouring pixels' boxes often cover the very same cells: a box equal to the
+        // last one marked marks nothing new.
+        let mut last = None;
         for (vp, &r) in vps.iter().zip(radii) {
             if vp.beta.is_black() {
                 continue;
             }
             let (lo, hi) = shape.cell_range(vp.p, r);
+            if last == Some((lo, hi)) {
+                continue;
+            }
+            last = Some((lo, hi));
             for z in lo[2]..hi[2] + 1 {
                 for y in lo[1]..hi[1] + 1 {
                     for x in lo[0]..hi[0] + 1 {
