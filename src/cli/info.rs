@@ -276,7 +276,11 @@ fn materials(scene: &Scene) -> String {
     );
     for (i, m) in scene.materials.iter().enumerate().take(LIST) {
         let bump = if m.bump != NONE { ", bump mapped" } else { "" };
-        let sss = if m.has_bssrdf() { ", subsurface" } else { "" };
+        let sss = if m.bssrdf_source(&scene.materials).is_some() {
+            ", subsurface"
+        } else {
+            ""
+        };
         let _ = writeln!(s, "  material {i}: {}{bump}{sss}", material_name(&m.kind));
     }
     if scene.materials.len() > LIST {

@@ -169,7 +169,8 @@ pub fn li(
             };
         }
         ray = si.spawn_ray(bs.wi);
-        if bs.flags & TRANSMISSION != 0 && scene.materials[si.material as usize].has_bssrdf() {
+        let material = &scene.materials[si.material as usize];
+        if bs.flags & TRANSMISSION != 0 && material.bssrdf_source(&scene.materials).is_some() {
             // Light refracted into a translucent object leaves it elsewhere.
             let ctx = crate::materials::tex_ctx(&si, diffs.as_ref());
             let Some(exit) = leave_object(scene, settings, lights, &si, &ctx, &bsdf, sampler)
@@ -219,7 +220,8 @@ fn leave_object(
     bsdf: &crate::bsdf::Bsdf,
     sampler: &mut Sampler,
 ) -> Option<Leaving> {
-    let m = &scene.materials[si.material as usize];
+    let all = &scene.materials;
+    let m = all[si.material as usize].bssrdf_source(all)?;
     let b = m.bssrdf(si, ctx, &scene.textures)?;
     let (u1, u2) = (sampler.get_1d(), sampler.get_2d());
     let exit = super::subsurface::sample_exit(

@@ -187,6 +187,23 @@ impl Material {
         )
     }
 
+    /// The material whose BSSRDF a hit on this one has: itself for the subsurface
+    /// materials, and for `mix` its first material's (pbrt-v3's mix keeps the BSSRDF that its
+    /// first material sets and drops the second's; the light reaches it through the first
+    /// material's transmission, scaled by the mix's weight). `all` is the scene's materials.
+    pub fn bssrdf_source<'a>(&'a self, all: &'a [Material]) -> Option<&'a Material> {
+        let mut m = self;
+        // As deep as a mix's lobes go.
+        for _ in 0..=16 {
+            match &m.kind {
+                MaterialKind::Subsurface(_) | MaterialKind::KdSubsurface(_) => return Some(m),
+                MaterialKind::Mix(mix) => m = all.get(mix.m1 as usize)?,
+                _ => return None,
+            }
+        }
+        None
+    }
+
     /// The BSSRDF at a hit, for materials that have one (`si` as given to
     /// [`Self::bsdf_into`]; the bump map does not change the medium).
     pub fn bssrdf<'a>(

@@ -94,6 +94,53 @@ fn a_translucent_slab_returns_its_effective_albedo() {
 }
 
 #[test]
+fn a_mix_keeps_its_first_materials_bssrdf() {
+    // pbrt-v3's mix keeps the BSSRDF of its first material: light enters through that
+    // material's transmission, scaled by the mix's weight a, so the slab returns a times
+    // what the subsurface material alone returns (the second material here is black). The
+    // same through a mix whose first material is itself a mix; a mix whose subsurface
+    // material is the second one has no BSSRDF (the light passes through the slab).
+    let kd = 0.7;
+    let sss = format!(
+        r#"MakeNamedMaterial "sss" "string type" "kdsubsurface" "rgb Kd" [ {kd} {kd} {kd} ] "rgb mfp" [ 0.02 0.02 0.02 ] "float eta" [ {ETA} ]
+MakeNamedMaterial "black" "string type" "matte" "rgb Kd" [ 0 0 0 ]"#
+    );
+    let mix = |m1: &str, m2: &str, a: f64| {
+        format!(
+            r#"MakeNamedMaterial "{m1}-{m2}" "string type" "mix" "string namedmaterial1" "{m1}" "string namedmaterial2" "{m2}" "rgb amount" [ {a} {a} {a} ]"#
+        )
+    };
+    for (a, nested) in [(0.6, false), (1.0, false), (0.6, true)] {
+        let (defs, name) = if nested {
+            // A mix of weight 1 first, then the mix of weight a.
+            (
+                format!(
+                    "{}\n{}",
+                    mix("sss", "black", 1.0),
+                    mix("sss-black", "black", a)
+                ),
+                "sss-black-black",
+            )
+        } else {
+            (mix("sss", "black", a), "sss-black")
+        };
+        let s = scene(&format!("{sss}\n{defs}\nNamedMaterial \"{name}\""));
+        let (m, se) = mean_green(&s);
+        let want = a * expected(kd);
+        assert!(
+            (m - want).abs() <= 4.0 * se + 0.02 * want,
+            "mix a {a}, nested {nested}: {m:.4} ± {se:.4}, expected {want:.4}"
+        );
+    }
+    let s = scene(&format!(
+        "{sss}\n{}\nNamedMaterial \"black-sss\"",
+        mix("black", "sss", 0.4)
+    ));
+    let (m, _) = mean_green(&s);
+    assert!(m < 0.02 * expected(kd), "{m}");
+}
+
+#[test]
 fn named_media_and_bad_parameters() {
     let s = scene(r#"Material "subsurface" "string name" "Ketchup" "float scale" [ 10 ]"#);
     assert!(s.materials.iter().any(|m| m.has_bssrdf()));
