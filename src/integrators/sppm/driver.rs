@@ -603,9 +603,11 @@ impl<'a> Sppm<'a> {
             };
             self.merge_chunks(n, &mut total);
             let hits = self.chunks[..n].iter().map(|c| c.hits.as_slice());
-            self.bins.build(&shape, hits);
+            let gshape =
+                self.bins
+                    .build_best(&shape, gather::GATHER_COARSENING, &self.vps, radii, hits);
             let g = gather::gather_all(
-                &shape,
+                &gshape,
                 &self.bins,
                 &self.vps,
                 &self.scratch,

@@ -25,6 +25,60 @@ use crate::geometry::{Vec3, INV_PI};
 use crate::spectrum::Rgb;
 use rayon::prelude::*;
 
+/// The coarser bins of the gather have cells of 2^GATHER_COARSENING §4.2's cells per axis.
+/// §4.2's cells are about the largest radius wide, so a visible point's box p ± r covers two
+/// or three of them per axis (about 19 in all), and where photons are sparse most of them are
+/// empty: probing them is then most of the gather. Cells twice as wide cover one or two per
+/// axis, for the photons of a larger volume; where photons are dense that costs more than the
+/// probes save. [`PhotonBins::build_best`] chooses per batch. Either way the same photons
+/// pass the distance test (the cell map is monotone); only the order in which a pixel's
+/// photons are summed changes with the choice.
+pub const GATHER_COARSENING: u32 = 1;
+
+/// Every how many visible points [`gather_cost`] walks.
+pub const COST_SAMPLE: usize = 37;
+
+/// True when gathering from bins coarsened by `shift` is estimated cheaper than from `bins`
+/// (counted on `fine`). Over every [`COST_SAMPLE`]th visible point: the cells its box covers
+/// in either grid, and the hits of its occupied fine buckets, taken for the coarse grid as
+/// spread evenly over the larger volume its coarse cells cover, each weighed by what the
+/// gather's loops spend on it (instructions, measured).
+fn gather_cost(
+    fine: &GridShape,
+    shift: u32,
+    bins: &PhotonBins,
+    vps: &[VisiblePoint],
+    radii: &[f32],
+) -> bool {
+    const PROBE: f64 = 12.0;
+    const CHECK: f64 = 8.0;
+    let (mut cost_fine, mut cost_coarse) = (0.0, 0.0);
+    for (vp, &r) in vps.iter().zip(radii).step_by(COST_SAMPLE) {
+        if vp.beta.is_black() {
+            continue;
+        }
+        let (lo, hi) = fine.cell_range(vp.p, r);
+        let (mut probes, mut checks) = (0u32, 0u32);
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                for x in lo[0]..=hi[0] {
+                    probes += 1;
+                    if let Some(b) = bins.occupied_bucket(cell_hash([x, y, z])) {
+                        checks += bins.offsets[b + 1] - bins.offsets[b];
+                    }
+                }
+            }
+        }
+        let blocks: i32 = (0..3)
+            .map(|i| (hi[i] >> shift) - (lo[i] >> shift) + 1)
+            .product();
+        let volume = f64::from(blocks) * f64::from(1u32 << (3 * shift)) / f64::from(probes);
+        cost_fine += PROBE * f64::from(probes) + CHECK * f64::from(checks);
+        cost_coarse += PROBE * f64::from(blocks) + CHECK * f64::from(checks) * volume;
+    }
+    cost_coarse < cost_fine
+}
+
 /// A photon arriving at a surface (from its second hit on).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PhotonHit {
@@ -87,13 +141,48 @@ impl PhotonBins {
     where
         C: Iterator<Item = &'h [StagedHit]> + Clone,
     {
+        self.count(shape, chunks.clone());
+        self.scatter(shape, chunks)
+    }
+
+    /// Bins the hits on `fine` or on `fine.coarsened(shift)`, whichever [`gather_cost`]
+    /// estimates cheaper for these visible points, and returns that shape. The choice
+    /// depends on this batch alone, so a resumed render or a shard makes the same one.
+    pub fn build_best<'h, C>(
+        &mut self,
+        fine: &GridShape,
+        shift: u32,
+        vps: &[VisiblePoint],
+        radii: &[f32],
+        chunks: C,
+    ) -> GridShape
+    where
+        C: Iterator<Item = &'h [StagedHit]> + Clone,
+    {
+        self.count(fine, chunks.clone());
+        let shape = if gather_cost(fine, shift, self, vps, radii) {
+            let coarse = fine.coarsened(shift);
+            self.count(&coarse, chunks.clone());
+            coarse
+        } else {
+            *fine
+        };
+        self.scatter(&shape, chunks);
+        shape
+    }
+
+    /// The counting half of [`Self::build`]: bucket sizes, offsets and occupancy.
+    fn count<'h, C>(&mut self, shape: &GridShape, chunks: C)
+    where
+        C: Iterator<Item = &'h [StagedHit]>,
+    {
         let n = shape.hash_size.max(2).next_power_of_two();
         self.shift = 64 - n.trailing_zeros();
         self.offsets.clear();
         self.offsets.resize(n + 1, 0);
-        for c in chunks.clone() {
+        for c in chunks {
             for h in c {
-                let b = self.bucket_index(shape.to_grid(h.p).0);
+                let b = self.bucket_index(shape.cell(h.p));
                 self.offsets[b + 1] += 1;
             }
         }
@@ -105,6 +194,15 @@ impl PhotonBins {
             }
             self.offsets[i + 1] += self.offsets[i];
         }
+    }
+
+    /// The second half of [`Self::build`] (after [`Self::count`] on the same shape): the hits
+    /// in bucket order. Returns their number.
+    fn scatter<'h, C>(&mut self, shape: &GridShape, chunks: C) -> usize
+    where
+        C: Iterator<Item = &'h [StagedHit]>,
+    {
+        let n = self.offsets.len() - 1;
         let total = self.offsets[n] as usize;
         self.hits.clear();
         self.hits.resize(total, PhotonHit::default());
@@ -112,7 +210,7 @@ impl PhotonBins {
         self.cursor.extend_from_slice(&self.offsets[..n]);
         for c in chunks {
             for h in c {
-                let cell = shape.to_grid(h.p).0;
+                let cell = shape.cell(h.p);
                 let b = self.bucket_index(cell);
                 let slot = self.cursor[b] as usize;
                 self.cursor[b] += 1;
@@ -467,15 +565,49 @@ mod tests {
             })
             .collect();
         let chunks = [staged[..777].to_vec(), staged[777..].to_vec()];
-        bins.build(&shape, chunks.iter().map(Vec::as_slice));
-        for (vp, r) in &vps {
+        // §4.2's cells, and blocks of 2³ and 4³ of them (what `build_best` may choose).
+        for shape in [shape, shape.coarsened(1), shape.coarsened(2)] {
+            bins.build(&shape, chunks.iter().map(Vec::as_slice));
+            check_gather(&shape, &bins, &vps, &hits, &lobes_diffuse, &lobes_glossy);
+        }
+        // `build_best` bins on one of the two and says which.
+        let radii: Vec<f32> = vps.iter().map(|v| v.1).collect();
+        let points: Vec<VisiblePoint> = vps.iter().map(|v| v.0).collect();
+        let chosen = bins.build_best(&shape, 1, &points, &radii, chunks.iter().map(Vec::as_slice));
+        // 20,000 photons here are dense (tens per cell): the fine cells win. A hundred are
+        // sparse: the coarse ones win, and gather the same.
+        assert_eq!(chosen.shift, 0);
+        check_gather(&chosen, &bins, &vps, &hits, &lobes_diffuse, &lobes_glossy);
+        let few = [staged[..100].to_vec()];
+        let chosen = bins.build_best(&shape, 1, &points, &radii, few.iter().map(Vec::as_slice));
+        assert_eq!(chosen.shift, 1);
+        let few_hits: Vec<PhotonHit> = hits[..100].to_vec();
+        check_gather(
+            &chosen,
+            &bins,
+            &vps,
+            &few_hits,
+            &lobes_diffuse,
+            &lobes_glossy,
+        );
+    }
+
+    fn check_gather(
+        shape: &GridShape,
+        bins: &PhotonBins,
+        vps: &[(VisiblePoint, f32)],
+        hits: &[PhotonHit],
+        lobes_diffuse: &[Lobe],
+        lobes_glossy: &[Lobe],
+    ) {
+        for (vp, r) in vps {
             let lobes: &[Lobe] = if vp.tile == 0 {
-                &lobes_diffuse
+                lobes_diffuse
             } else {
-                &lobes_glossy
+                lobes_glossy
             };
             let mut st = PhotonStats::default();
-            let (phi, m) = gather(&shape, &bins, vp, lobes, *r, &mut st);
+            let (phi, m) = gather(shape, bins, vp, lobes, *r, &mut st);
             let bsdf = BsdfRef {
                 geo: &vp.geo,
                 lobes,
@@ -483,7 +615,7 @@ mod tests {
             };
             let mut want_phi = Rgb::BLACK;
             let mut want_m = 0;
-            for h in &hits {
+            for h in hits {
                 if h.p.distance_squared(vp.p) <= r * r {
                     want_m += 1;
                     want_phi += h.beta * bsdf.f(vp.wo, h.wi, ALL);

@@ -30,6 +30,9 @@ pub struct GridShape {
     pub res: [i32; 3],
     /// number of hash buckets
     pub hash_size: usize,
+    /// cells are blocks of 2^shift × 2^shift × 2^shift of §4.2's (0: §4.2's; see
+    /// [`Self::coarsened`])
+    pub shift: u32,
 }
 
 impl GridShape {
@@ -66,6 +69,7 @@ impl GridShape {
             bounds: Bounds3::EMPTY,
             res: [1; 3],
             hash_size: 1,
+            shift: 0,
         }
     }
 
@@ -86,10 +90,22 @@ impl GridShape {
             bounds,
             res,
             hash_size: n_pixels.max(1),
+            shift: 0,
         })
     }
 
-    /// Cell of a point, clamped into the grid; the flag says whether it was inside.
+    /// The same grid with cells of 2^shift × 2^shift × 2^shift of this one's: a point's cell
+    /// is its cell here with each coordinate shifted right, so the cell map stays monotone
+    /// (a box's cells are the blocks of its cells here).
+    pub fn coarsened(&self, shift: u32) -> GridShape {
+        GridShape {
+            shift: self.shift + shift,
+            ..*self
+        }
+    }
+
+    /// §4.2's cell of a point (whatever [`Self::shift`]), clamped into the grid; the flag
+    /// says whether it was inside.
     #[inline(always)]
     pub fn to_grid(&self, p: Vec3) -> ([i32; 3], bool) {
         let o = self.bounds.offset(p);
@@ -104,13 +120,17 @@ impl GridShape {
         (out, inside)
     }
 
+    /// The cell of a point in this grid's cells (§4.2's cell from [`Self::to_grid`], as a
+    /// block of [`Self::coarsened`] ones).
+    #[inline(always)]
+    pub fn cell(&self, p: Vec3) -> [i32; 3] {
+        self.to_grid(p).0.map(|c| c >> self.shift)
+    }
+
     /// The range of cells overlapped by the box p ± r.
     #[inline(always)]
     pub fn cell_range(&self, p: Vec3, r: f32) -> ([i32; 3], [i32; 3]) {
-        (
-            self.to_grid(p - Vec3::splat(r)).0,
-            self.to_grid(p + Vec3::splat(r)).0,
-        )
+        (self.cell(p - Vec3::splat(r)), self.cell(p + Vec3::splat(r)))
     }
 }
 
@@ -178,6 +198,7 @@ impl VisiblePointGrid {
                 bounds: Bounds3::EMPTY,
                 res: [1, 1, 1],
                 hash_size: n_pixels.max(1),
+                shift: 0,
             };
             self.offsets.clear();
             self.offsets.resize(self.shape.hash_size + 1, 0);
