@@ -169,8 +169,8 @@ pub fn li(
             };
         }
         ray = si.spawn_ray(bs.wi);
-        let material = &scene.materials[si.material as usize];
-        if bs.flags & TRANSMISSION != 0 && material.bssrdf_source(&scene.materials).is_some() {
+        let all = &scene.materials;
+        if bs.flags & TRANSMISSION != 0 && all[si.material as usize].bssrdf_source(all).is_some() {
             // Light refracted into a translucent object leaves it elsewhere.
             let ctx = crate::materials::tex_ctx(&si, diffs.as_ref());
             let Some(exit) = leave_object(scene, settings, lights, &si, &ctx, &bsdf, sampler)
