@@ -106,7 +106,8 @@ pub struct Stats {
     pub photons_traced: u64,
     /// visible points of the last iteration
     pub visible_points: usize,
-    /// grid insertions per visible point
+    /// grid cells per visible point's box (insertions with atomic deposits; cells gathered
+    /// from, in the grid the gather chose, otherwise)
     pub grid_cells_per_visible_point: f64,
     /// visible points examined per photon hit
     pub checks_per_photon_hit: f64,

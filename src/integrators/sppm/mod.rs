@@ -237,7 +237,8 @@ pub struct RenderReport {
     pub total: Duration,
     /// visible points of the last iteration
     pub visible_points: usize,
-    /// grid insertions per visible point (last iteration)
+    /// grid cells per visible point's box, last iteration (its insertions with atomic
+    /// deposits; with gathering, the cells it gathers from, in the grid the gather chose)
     pub cells_per_visible_point: f64,
     /// visible points examined per photon lookup (all iterations)
     pub checks_per_lookup: f64,
