@@ -35,7 +35,7 @@ use rayon::prelude::*;
 /// photons are summed changes with the choice.
 pub const GATHER_COARSENING: u32 = 1;
 
-/// Every how many visible points [`gather_cost`] walks.
+/// Every how many visible points [`coarse_is_cheaper`] samples.
 pub const COST_SAMPLE: usize = 37;
 
 /// True when gathering from bins coarsened by `shift` is estimated cheaper than from `bins`
@@ -43,7 +43,7 @@ pub const COST_SAMPLE: usize = 37;
 /// in either grid, and the hits of its occupied fine buckets, taken for the coarse grid as
 /// spread evenly over the larger volume its coarse cells cover, each weighed by what the
 /// gather's loops spend on it (instructions, measured).
-fn gather_cost(
+fn coarse_is_cheaper(
     fine: &GridShape,
     shift: u32,
     bins: &PhotonBins,
@@ -64,7 +64,7 @@ fn gather_cost(
                 for x in lo[0]..=hi[0] {
                     probes += 1;
                     if let Some(b) = bins.occupied_bucket(cell_hash([x, y, z])) {
-                        checks += bins.offsets[b + 1] - bins.offsets[b];
+                        checks += bins.bucket_len(b);
                     }
                 }
             }
@@ -145,9 +145,10 @@ impl PhotonBins {
         self.scatter(shape, chunks)
     }
 
-    /// Bins the hits on `fine` or on `fine.coarsened(shift)`, whichever [`gather_cost`]
-    /// estimates cheaper for these visible points, and returns that shape. The choice
-    /// depends on this batch alone, so a resumed render or a shard makes the same one.
+    /// Bins the hits on `fine` or on `fine.coarsened(shift)`, whichever is estimated cheaper
+    /// to gather from for these visible points ([`coarse_is_cheaper`]), and returns that
+    /// shape. The choice depends on this batch alone, so a resumed render or a shard makes
+    /// the same one.
     pub fn build_best<'h, C>(
         &mut self,
         fine: &GridShape,
@@ -160,7 +161,7 @@ impl PhotonBins {
         C: Iterator<Item = &'h [StagedHit]> + Clone,
     {
         self.count(fine, chunks.clone());
-        let shape = if gather_cost(fine, shift, self, vps, radii) {
+        let shape = if coarse_is_cheaper(fine, shift, self, vps, radii) {
             let coarse = fine.coarsened(shift);
             self.count(&coarse, chunks.clone());
             coarse
@@ -258,6 +259,12 @@ impl PhotonBins {
     #[inline(always)]
     fn bucket_at(&self, b: usize) -> &[PhotonHit] {
         &self.hits[self.offsets[b] as usize..self.offsets[b + 1] as usize]
+    }
+
+    /// How many hits bucket `b` holds (known once they are counted, before they are placed).
+    #[inline(always)]
+    fn bucket_len(&self, b: usize) -> u32 {
+        self.offsets[b + 1] - self.offsets[b]
     }
 }
 
