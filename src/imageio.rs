@@ -51,6 +51,8 @@
 //! defence, a panic inside a third-party decoder is caught and turned into an error. That
 //! needs `panic = "unwind"`, the default.
 
+mod exr_writer;
+
 use std::ffi::OsString;
 use std::fmt;
 use std::fs;
@@ -185,11 +187,6 @@ const MAX_PIXELS: usize = 1 << 28;
 /// OpenEXR decoder will allocate for.
 const MAX_EXR_SAMPLES: usize = 1 << 30;
 
-/// Compression of written OpenEXR files. ZIP over 16 scanlines is lossless and about a third
-/// the size of `Compression::Uncompressed` on rendered images, but single-threaded encoding
-/// (without the `exr` crate's `rayon` feature) is about 20 times slower (0.4 s for 1920×1080).
-const EXR_COMPRESSION: exr::prelude::Compression = exr::prelude::Compression::ZIP16;
-
 /// Text of the error returned when a third-party decoder panics.
 const PANIC_MESSAGE: &str = "the decoder panicked on this data (malformed or unsupported file)";
 
@@ -313,7 +310,7 @@ pub fn encode_image(format: ImageFormat, img: &RgbImage) -> Result<Vec<u8>, Imag
 pub fn encode_view(format: ImageFormat, img: ImageView<'_>) -> Result<Vec<u8>, ImageError> {
     check_dimensions(img).map_err(ImageError::new)?;
     let result = match format {
-        ImageFormat::Exr => encode_exr(img),
+        ImageFormat::Exr => exr_writer::encode(img),
         ImageFormat::Pfm => Ok(encode_pfm(img)),
         ImageFormat::Png => encode_png(img),
     };
@@ -341,38 +338,6 @@ fn check_dimensions(img: ImageView<'_>) -> Result<(), String> {
             img.width, img.height
         )),
     }
-}
-
-fn encode_exr(img: ImageView<'_>) -> Result<Vec<u8>, String> {
-    use exr::prelude::{
-        Blocks, Encoding, Image, Layer, LayerAttributes, LineOrder, SpecificChannels, Vec2,
-        WritableImage,
-    };
-    let width = img.width;
-    let encoding = Encoding {
-        compression: EXR_COMPRESSION,
-        blocks: Blocks::ScanLines,
-        line_order: LineOrder::Increasing,
-    };
-    let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
-        // The writer only asks for positions inside the layer, which `check_dimensions`
-        // has matched to the buffer; `get` is panic-free regardless.
-        let p = img.get(pos.y() * width + pos.x());
-        (p[0], p[1], p[2])
-    });
-    let layer = Layer::new(
-        (img.width, img.height),
-        LayerAttributes::default(),
-        encoding,
-        channels,
-    );
-    let image = Image::from_layer(layer);
-    let mut out = Cursor::new(Vec::new());
-    image
-        .write()
-        .to_buffered(&mut out)
-        .map_err(|e| format!("OpenEXR encoding failed: {e}"))?;
-    Ok(out.into_inner())
 }
 
 fn encode_pfm(img: ImageView<'_>) -> Vec<u8> {
@@ -1157,6 +1122,23 @@ mod tests {
             assert!(!loaded.eight_bit);
             assert_eq!(loaded.image, img);
         }
+    }
+
+    #[test]
+    fn exr_blocks_are_compressed_where_that_is_smaller() {
+        // A smooth image compresses far below its raw 12 bytes a pixel; every block,
+        // including the short last one (40 = 2 × 16 + 8 lines), reads back exactly.
+        let (w, h) = (64, 40);
+        let img = RgbImage {
+            width: w,
+            height: h,
+            pixels: (0..w * h)
+                .map(|i| [(i % w) as f32 * 0.25, (i / w) as f32, 1.0])
+                .collect(),
+        };
+        let bytes = encode_image(ImageFormat::Exr, &img).unwrap();
+        assert!(bytes.len() < w * h * 12 / 4, "{} bytes", bytes.len());
+        assert_eq!(decode(&bytes, "exr").image, img);
     }
 
     #[test]
