@@ -400,7 +400,7 @@ const fn stack_size(w: usize) -> usize {
 
 /// Closest-hit walk of `W`-wide nodes (see [`Bvh::traverse_leaves`]).
 #[inline(always)]
-fn closest<const W: usize, const S: usize, F: FnMut(u32, u32, &mut f32) -> bool, P: Fn(u32, u32)>(
+fn closest<const W: usize, const S: usize, F: ClosestLeaf, P: Fn(u32, u32)>(
     nodes: &[WideNode<W>],
     rb: &RayBoxes,
     t_max: &mut f32,
@@ -428,7 +428,7 @@ where
                     cur = node.child[j] as usize;
                     continue;
                 }
-                if test(node.child[j], node.count[j], t_max) {
+                if test.hits(node.child[j], node.count[j], t_max) {
                     hit = true;
                 }
             }
@@ -467,7 +467,7 @@ where
                 continue;
             }
             if node.count[j] > 0 {
-                if test(node.child[j], node.count[j], t_max) {
+                if test.hits(node.child[j], node.count[j], t_max) {
                     hit = true;
                 }
             } else {
@@ -502,9 +502,41 @@ fn pop_within<const S: usize>(stack: &mut Stack<(u32, f32), S>, t_max: f32) -> O
     None
 }
 
+/// The leaf test of a closest-hit walk ([`Bvh::traverse_leaves`]), a trait for the reason
+/// given at [`AnyLeaf`] (the surface hits' leaf test had been left out of line too).
+pub trait ClosestLeaf {
+    /// Tests the leaf (`first`, `count`) for hits before `*t_max`, lowering it to the
+    /// closest; true when one was found.
+    fn hits(&mut self, first: u32, count: u32, t_max: &mut f32) -> bool;
+}
+
+impl<F: FnMut(u32, u32, &mut f32) -> bool> ClosestLeaf for F {
+    #[inline(always)]
+    fn hits(&mut self, first: u32, count: u32, t_max: &mut f32) -> bool {
+        self(first, count, t_max)
+    }
+}
+
+/// The leaf test of an any-hit walk ([`Bvh::any_hit_leaves`]). A trait rather than a
+/// closure so that an implementation can force its test inline into the walk with
+/// `#[inline(always)]` on [`AnyLeaf::blocks`]: a closure's inlining is the compiler's
+/// choice, and after an unrelated change elsewhere it left the shadow rays' leaf test out of
+/// line (a call per leaf: 12 % more instructions in killeroo-simple's shadow rays).
+pub trait AnyLeaf {
+    /// True when a primitive of the leaf (`first`, `count`) blocks the ray before `t_max`.
+    fn blocks(&mut self, first: u32, count: u32, t_max: f32) -> bool;
+}
+
+impl<F: FnMut(u32, u32, f32) -> bool> AnyLeaf for F {
+    #[inline(always)]
+    fn blocks(&mut self, first: u32, count: u32, t_max: f32) -> bool {
+        self(first, count, t_max)
+    }
+}
+
 /// Any-hit walk of `W`-wide nodes (see [`Bvh::any_hit_leaves`]).
 #[inline(always)]
-fn any<const W: usize, const S: usize, F: FnMut(u32, u32, f32) -> bool>(
+fn any<const W: usize, const S: usize, F: AnyLeaf>(
     nodes: &[WideNode<W>],
     rb: &RayBoxes,
     t_max: f32,
@@ -526,7 +558,7 @@ where
             let j = mask.trailing_zeros() as usize;
             mask &= mask - 1;
             if node.count[j] > 0 {
-                if test(node.child[j], node.count[j], t_max) {
+                if test.blocks(node.child[j], node.count[j], t_max) {
                     return true;
                 }
             } else if next.is_none() {
@@ -546,10 +578,11 @@ where
     }
 }
 
-/// [`closest`] of 8-wide nodes, compiled with AVX (the leaf test inlines into it too).
+/// [`closest`] of 8-wide nodes, compiled with AVX (the leaf test is forced inline into it:
+/// see [`ClosestLeaf`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn closest8<F: FnMut(u32, u32, &mut f32) -> bool, P: Fn(u32, u32)>(
+fn closest8<F: ClosestLeaf, P: Fn(u32, u32)>(
     nodes: &[WideNode<8>],
     rb: &RayBoxes,
     t_max: &mut f32,
@@ -562,12 +595,7 @@ fn closest8<F: FnMut(u32, u32, &mut f32) -> bool, P: Fn(u32, u32)>(
 /// [`any`] of 8-wide nodes, compiled with AVX.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn any8<F: FnMut(u32, u32, f32) -> bool>(
-    nodes: &[WideNode<8>],
-    rb: &RayBoxes,
-    t_max: f32,
-    test: F,
-) -> bool {
+fn any8<F: AnyLeaf>(nodes: &[WideNode<8>], rb: &RayBoxes, t_max: f32, test: F) -> bool {
     any::<8, { stack_size(8) }, F>(nodes, rb, t_max, test)
 }
 
@@ -659,7 +687,7 @@ impl Bvh {
     /// prefetch the leaf's data; interior nodes are prefetched here.
     #[inline(always)]
     #[allow(unsafe_code)]
-    pub fn traverse_leaves_warm<F: FnMut(u32, u32, &mut f32) -> bool, P: Fn(u32, u32)>(
+    pub fn traverse_leaves_warm<F: ClosestLeaf, P: Fn(u32, u32)>(
         &self,
         rb: &RayBoxes,
         t_max: &mut f32,
@@ -693,12 +721,7 @@ impl Bvh {
     /// for which `test(child, count, t_max)` is true.
     #[inline(always)]
     #[allow(unsafe_code)]
-    pub fn any_hit_leaves<F: FnMut(u32, u32, f32) -> bool>(
-        &self,
-        rb: &RayBoxes,
-        t_max: f32,
-        test: F,
-    ) -> bool {
+    pub fn any_hit_leaves<F: AnyLeaf>(&self, rb: &RayBoxes, t_max: f32, test: F) -> bool {
         match &self.wide {
             WideNodes::Four(n) => any::<4, { stack_size(4) }, F>(n, rb, t_max, test),
             // SAFETY: as in `traverse_leaves`.

@@ -328,6 +328,101 @@ pub fn prim_bounds(g: &Geometry, s: ShapeRef, object_sets: &[PrimSet]) -> Bounds
     }
 }
 
+/// The leaf test of [`Geometry::intersect_set`]: packets of four triangles (their lanes in
+/// order, as a scalar loop over the leaf would take them), then any other primitive; forced
+/// inline into the walk (see [`bvh::ClosestLeaf`]).
+struct HitLeaf<'a> {
+    geometry: &'a Geometry,
+    set: &'a PrimSet,
+    ray: &'a Ray,
+    sh: RayShear,
+    hit: &'a mut Hit,
+    instance: u32,
+}
+
+impl bvh::ClosestLeaf for HitLeaf<'_> {
+    #[inline(always)]
+    fn hits(&mut self, first: u32, count: u32, t_max: &mut f32) -> bool {
+        let (set, ray, sh, instance) = (self.set, self.ray, &self.sh, self.instance);
+        if count & PACKET_LEAF != 0 {
+            let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
+            let mut found = false;
+            for pk in &set.tri4[packets] {
+                let h = tri4_intersect(ray.o, sh, *t_max, pk);
+                let mut m = h.hit | h.fallback;
+                while m != 0 {
+                    let j = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let res = if h.hit & (1 << j) != 0 {
+                        h.within(j, *t_max)
+                            .then(|| (h.t[j], h.b[0][j], h.b[1][j], h.b[2][j]))
+                    } else {
+                        let [p0, p1, p2] = pk.triangle(j);
+                        intersect_triangle(ray.o, sh, *t_max, p0, p1, p2)
+                    };
+                    if let Some((t, b0, b1, b2)) = res {
+                        // The interaction reads the hit's info next: its fetch can overlap
+                        // the rest of the traversal.
+                        stack::prefetch(set.info.as_ptr().wrapping_add(pk.prim[j] as usize));
+                        *t_max = t;
+                        *self.hit = Hit {
+                            t,
+                            b: [b0, b1, b2],
+                            prim: pk.prim[j],
+                            instance,
+                        };
+                        found = true;
+                    }
+                }
+            }
+            return found;
+        }
+        let mut found = false;
+        for i in first..first + count {
+            if self
+                .geometry
+                .hit_prim(set, i, ray, sh, t_max, self.hit, instance)
+            {
+                found = true;
+            }
+        }
+        found
+    }
+}
+
+/// The leaf test of [`Geometry::occluded_set`]: packets of four triangles, then any other
+/// primitive; forced inline into the walk (see [`bvh::AnyLeaf`]).
+struct OccludedLeaf<'a> {
+    geometry: &'a Geometry,
+    set: &'a PrimSet,
+    ray: &'a Ray,
+    sh: RayShear,
+    /// a quadric not to test ([`NONE`]: test everything)
+    skip: u32,
+}
+
+impl bvh::AnyLeaf for OccludedLeaf<'_> {
+    #[inline(always)]
+    fn blocks(&mut self, first: u32, count: u32, t_max: f32) -> bool {
+        let (set, ray, sh) = (self.set, self.ray, &self.sh);
+        if count & PACKET_LEAF != 0 {
+            let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
+            // A plain loop over a helper forced inline: as an iterator adaptor the packet
+            // test was left out of line (2 % more instructions on killeroo).
+            for pk in &set.tri4[packets] {
+                if packet_occludes(ray.o, sh, t_max, pk) {
+                    return true;
+                }
+            }
+            return false;
+        }
+        (first..first + count).any(|i| {
+            self.geometry
+                .occludes_prim(set, i, ray, sh, t_max, self.skip)
+        })
+    }
+}
+
 impl Geometry {
     /// Build the top-level hierarchy over the given primitives (object sets must be built).
     pub fn finish(&mut self, prims: Vec<PrimInfo>) {
@@ -380,54 +475,16 @@ impl Geometry {
         instance: u32,
     ) -> bool {
         let rb = RayBoxes::new(ray.o, ray.d);
-        let sh = RayShear::new(ray.d);
         let warm = |first: u32, count: u32| set.warm_leaf(first, count);
-        set.bvh
-            .traverse_leaves_warm(&rb, t_max, warm, |first, count, t_max| {
-                if count & PACKET_LEAF != 0 {
-                    let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
-                    let mut found = false;
-                    for pk in &set.tri4[packets] {
-                        let h = tri4_intersect(ray.o, &sh, *t_max, pk);
-                        let mut m = h.hit | h.fallback;
-                        // Lanes in order, as the scalar loop over the leaf would take them.
-                        while m != 0 {
-                            let j = m.trailing_zeros() as usize;
-                            m &= m - 1;
-                            let res = if h.hit & (1 << j) != 0 {
-                                h.within(j, *t_max)
-                                    .then(|| (h.t[j], h.b[0][j], h.b[1][j], h.b[2][j]))
-                            } else {
-                                let [p0, p1, p2] = pk.triangle(j);
-                                intersect_triangle(ray.o, &sh, *t_max, p0, p1, p2)
-                            };
-                            if let Some((t, b0, b1, b2)) = res {
-                                // The interaction reads the hit's info next: its fetch can
-                                // overlap the rest of the traversal.
-                                stack::prefetch(
-                                    set.info.as_ptr().wrapping_add(pk.prim[j] as usize),
-                                );
-                                *t_max = t;
-                                *hit = Hit {
-                                    t,
-                                    b: [b0, b1, b2],
-                                    prim: pk.prim[j],
-                                    instance,
-                                };
-                                found = true;
-                            }
-                        }
-                    }
-                    return found;
-                }
-                let mut found = false;
-                for i in first..first + count {
-                    if self.hit_prim(set, i, ray, &sh, t_max, hit, instance) {
-                        found = true;
-                    }
-                }
-                found
-            })
+        let leaf = HitLeaf {
+            geometry: self,
+            set,
+            ray,
+            sh: RayShear::new(ray.d),
+            hit,
+            instance,
+        };
+        set.bvh.traverse_leaves_warm(&rb, t_max, warm, leaf)
     }
 
     /// Closest-hit test of primitive `i` of `set` (see [`Self::intersect_set`]).
@@ -541,22 +598,14 @@ impl Geometry {
     /// [`Self::occluded`] without testing quadric `skip` ([`NONE`]: test everything).
     fn occluded_set(&self, set: &PrimSet, ray: &Ray, skip: u32) -> bool {
         let rb = RayBoxes::new(ray.o, ray.d);
-        let sh = RayShear::new(ray.d);
-        set.bvh
-            .any_hit_leaves(&rb, ray.t_max, |first, count, t_max| {
-                if count & PACKET_LEAF != 0 {
-                    let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
-                    // A plain loop over a helper forced inline: as an iterator adaptor the
-                    // packet test was left out of line (2 % more instructions on killeroo).
-                    for pk in &set.tri4[packets] {
-                        if packet_occludes(ray.o, &sh, t_max, pk) {
-                            return true;
-                        }
-                    }
-                    return false;
-                }
-                (first..first + count).any(|i| self.occludes_prim(set, i, ray, &sh, t_max, skip))
-            })
+        let leaf = OccludedLeaf {
+            geometry: self,
+            set,
+            ray,
+            sh: RayShear::new(ray.d),
+            skip,
+        };
+        set.bvh.any_hit_leaves(&rb, ray.t_max, leaf)
     }
 
     /// Any-hit test of primitive `i` of `set` within (0, t_max).
@@ -612,6 +661,17 @@ impl Geometry {
     /// The full surface interaction of a hit (material and light indices filled in).
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         let info = *self.hit_info(hit);
+        if let (ShapeRef::Triangle { mesh, tri }, NONE) = (info.shape, hit.instance) {
+            // The common case, returned as built (see `TriangleMesh::interaction_of`).
+            let prim = [info.material, info.area_light, info.medium];
+            return self.meshes[mesh as usize].interaction_of(
+                tri as usize,
+                ray,
+                hit.t,
+                hit.b,
+                prim,
+            );
+        }
         let (local_ray, inst) = if hit.instance == NONE {
             (*ray, None)
         } else {

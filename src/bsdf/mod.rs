@@ -832,6 +832,16 @@ pub struct Bsdf {
 
 const EMPTY_LOBE: Lobe = Lobe::Lambertian { r: Rgb::BLACK };
 
+/// A BSDF's lobes and relative index of refraction without its frame: what a material
+/// whose parameters are all constant has at every hit, found once ([`Bsdf::fixed_lobes`])
+/// and copied into each hit's BSDF ([`Bsdf::set_lobes`]).
+#[derive(Clone, Debug)]
+pub struct FixedLobes {
+    eta: f32,
+    lobes: [Lobe; MAX_LOBES],
+    n: u8,
+}
+
 impl Bsdf {
     /// An empty BSDF at a surface with shading normal `ns`, tangent `ss` and normal `ng`.
     pub fn new(ns: Vec3, ss: Vec3, ng: Vec3, mode: TransportMode) -> Bsdf {
@@ -857,6 +867,24 @@ impl Bsdf {
             vec3(0.0, 0.0, 1.0),
             mode,
         )
+    }
+
+    /// Its lobes and η without its frame (see [`FixedLobes`]).
+    pub fn fixed_lobes(&self) -> FixedLobes {
+        FixedLobes {
+            eta: self.eta,
+            lobes: self.lobes,
+            n: self.n,
+        }
+    }
+
+    /// Replace the lobes and η with `f`'s (the frame and the mode stay).
+    #[inline]
+    pub fn set_lobes(&mut self, f: &FixedLobes) {
+        let n = f.n as usize;
+        self.lobes[..n].copy_from_slice(&f.lobes[..n]);
+        self.n = f.n;
+        self.eta = f.eta;
     }
 
     /// Add a lobe (ignored beyond [`MAX_LOBES`], and when it reflects nothing: see
@@ -933,6 +961,13 @@ impl Bsdf {
     #[inline]
     pub fn num_components(&self, flags: u8) -> usize {
         self.view().num_components(flags)
+    }
+
+    /// True when some lobe matches `flags` (`num_components(flags) > 0`, stopping at the
+    /// first).
+    #[inline]
+    pub fn has_component(&self, flags: u8) -> bool {
+        self.lobes().iter().any(|l| l.matches(flags))
     }
 }
 

@@ -102,19 +102,19 @@ pub fn li(
                 hit.as_ref(),
                 prev.as_ref(),
             );
-        let Some(si) = hit else { break };
+        let Some(si) = hit.as_ref() else { break };
         if bounces >= settings.max_depth {
             break;
         }
         let diffs = match primary {
             Some((c, scale)) if bounces == 0 && crossings == 0 => {
-                crate::materials::TexDiffs::at(&si, c, scale)
+                crate::materials::TexDiffs::at(si, c, scale)
             }
             _ => None,
         };
         if !bsdf_at(
             scene,
-            &si,
+            si,
             TransportMode::Radiance,
             diffs.as_ref(),
             &mut bsdf,
@@ -130,7 +130,7 @@ pub fn li(
         // The light sample's three dimensions are computed only where it is taken (they
         // are consumed either way, so later dimensions do not move).
         if settings.direct != DirectStrategy::Bsdf
-            && bsdf.num_components(crate::bsdf::ALL & !SPECULAR) > 0
+            && bsdf.has_component(crate::bsdf::ALL & !SPECULAR)
             && !scene.lights.is_empty()
         {
             let u_choice = sampler.get_1d();
@@ -138,7 +138,7 @@ pub fn li(
             let ld = light_sample_mis(
                 scene,
                 lights,
-                &si,
+                si,
                 &bsdf.view(),
                 u_choice,
                 u_light,
@@ -170,10 +170,13 @@ pub fn li(
         }
         ray = si.spawn_ray(bs.wi);
         let all = &scene.materials;
-        if bs.flags & TRANSMISSION != 0 && all[si.material as usize].bssrdf_source(all).is_some() {
+        let subsurface = (bs.flags & TRANSMISSION != 0)
+            .then(|| all[si.material as usize].bssrdf_source(all))
+            .flatten();
+        if let Some(m) = subsurface {
             // Light refracted into a translucent object leaves it elsewhere.
-            let ctx = crate::materials::tex_ctx(&si, diffs.as_ref());
-            let Some(exit) = leave_object(scene, settings, lights, &si, &ctx, &bsdf, sampler)
+            let ctx = crate::materials::tex_ctx(si, diffs.as_ref());
+            let Some(exit) = leave_object(scene, settings, lights, si, m, &ctx, &bsdf, sampler)
             else {
                 break;
             };
@@ -210,18 +213,19 @@ struct Leaving {
 
 /// pbrt-v3's subsurface step: from the entry point `si` (whose BSDF sample refracted into the
 /// object), sample the exit point, light it directly, and sample the direction the light
-/// leaves in. None ends the path (no exit found).
+/// leaves in. `m` is the material whose BSSRDF the hit has (`Material::bssrdf_source`). None
+/// ends the path (no exit found).
+#[allow(clippy::too_many_arguments)]
 fn leave_object(
     scene: &Scene,
     settings: &PathSettings,
     lights: &LightSampler,
     si: &crate::shapes::SurfaceInteraction,
+    m: &crate::materials::Material,
     ctx: &crate::textures::TexCtx,
     bsdf: &crate::bsdf::Bsdf,
     sampler: &mut Sampler,
 ) -> Option<Leaving> {
-    let all = &scene.materials;
-    let m = all[si.material as usize].bssrdf_source(all)?;
     let b = m.bssrdf(si, ctx, &scene.textures)?;
     let (u1, u2) = (sampler.get_1d(), sampler.get_2d());
     let exit = super::subsurface::sample_exit(

@@ -190,21 +190,21 @@ pub fn li(
                 hit.as_ref(),
                 st.prev.as_ref(),
             );
-        let Some(si) = hit else { break };
+        let Some(si) = hit.as_ref() else { break };
         if st.bounces >= settings.max_depth {
             break;
         }
-        if !bsdf_at(scene, &si, TransportMode::Radiance, None, &mut bsdf) {
+        if !bsdf_at(scene, si, TransportMode::Radiance, None, &mut bsdf) {
             crossings += 1;
             if crossings > crate::integrators::sppm::camera_pass::MAX_INTERFACE_CROSSINGS {
                 break;
             }
-            st.medium = scene.medium_after(&si, ray.d, st.medium);
+            st.medium = scene.medium_after(si, ray.d, st.medium);
             ray = si.spawn_ray(ray.d);
             continue;
         }
         match surface_vertex(
-            scene, settings, lights, &mut st, &si, &bsdf, sampler, &mut rng,
+            scene, settings, lights, &mut st, si, &bsdf, sampler, &mut rng,
         ) {
             Some(next) => ray = next,
             None => break,
@@ -277,7 +277,7 @@ fn surface_vertex(
     let wo = si.wo;
     let (u_choice, u_light) = (sampler.get_1d(), sampler.get_2d());
     if settings.direct != DirectStrategy::Bsdf
-        && bsdf.num_components(ALL & !SPECULAR) > 0
+        && bsdf.has_component(ALL & !SPECULAR)
         && !scene.lights.is_empty()
     {
         let view = bsdf.view();

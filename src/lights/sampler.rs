@@ -491,6 +491,9 @@ pub enum LightSampler {
         power: Distribution1D,
         /// the tree's weight
         w: f32,
+        /// With exactly one light, the (light, probability) that every point chooses, found
+        /// once by the general walk (see [`LightSampler::bvh`]).
+        single: Option<(usize, f32)>,
     },
 }
 
@@ -515,11 +518,26 @@ impl LightSampler {
         let LightSampler::Fixed(power) = LightSampler::power(lights) else {
             unreachable!()
         };
-        LightSampler::Bvh {
+        let mut s = LightSampler::Bvh {
             tree: LightBvh::new(&bounds),
             power,
             w: BVH_WEIGHT,
+            single: None,
+        };
+        if lights.len() == 1 {
+            // One light: the tree is a leaf (or the light is unbounded) and the power
+            // distribution has one entry, so the walk's answer does not depend on the point
+            // or on `u`; it is taken once, from both branches of the mixture, and each
+            // sample returns it (a hundred instructions less per sample).
+            let at = |u: f32| s.sample(Vec3::ZERO, Vec3::ZERO, u);
+            let (a, b) = (at(0.0), at(ONE_MINUS_EPSILON));
+            if a.is_some() && a == b {
+                if let LightSampler::Bvh { single, .. } = &mut s {
+                    *single = a;
+                }
+            }
         }
+        s
     }
 
     /// Chooses a light for a point `p` with shading normal `n` (zero: any direction):
@@ -534,7 +552,15 @@ impl LightSampler {
                 let (i, pmf, _) = d.sample_discrete(u);
                 (pmf > 0.0).then_some((i, pmf))
             }
-            LightSampler::Bvh { tree, power, w } => {
+            LightSampler::Bvh {
+                tree,
+                power,
+                w,
+                single,
+            } => {
+                if single.is_some() {
+                    return *single;
+                }
                 if *w >= 1.0 {
                     return tree.sample(p, n, u);
                 }
@@ -565,7 +591,15 @@ impl LightSampler {
                     0.0
                 }
             }
-            LightSampler::Bvh { tree, power, w } => {
+            LightSampler::Bvh {
+                tree,
+                power,
+                w,
+                single,
+            } => {
+                if let Some((one, pmf)) = *single {
+                    return if light == one { pmf } else { 0.0 };
+                }
                 if *w >= 1.0 {
                     return tree.pmf(p, n, light);
                 }

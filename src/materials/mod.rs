@@ -29,7 +29,7 @@ pub use composite::{Disney, Fourier, Hair, Mix};
 pub use layered::{Substrate, Translucent, Uber};
 pub use subsurface::{Boundary, KdSubsurface, Subsurface};
 
-use crate::bsdf::{roughness_to_alpha, Bsdf, TransportMode};
+use crate::bsdf::{roughness_to_alpha, Bsdf, FixedLobes, TransportMode};
 use crate::geometry::vec2;
 use crate::shapes::{SurfaceInteraction, NONE};
 use crate::spectrum::Rgb;
@@ -71,6 +71,75 @@ pub enum MaterialKind {
     Interface,
 }
 
+impl MaterialKind {
+    /// True when the lobes depend on nothing but parameters that are all constant textures
+    /// of `tex`: the kinds whose lobes read their parameters alone (not the hit, as hair
+    /// does, nor other materials, as `mix` does). Each kind is taken apart field by field, so
+    /// that a new parameter cannot be missed here.
+    fn lobes_are_constant(&self, tex: &Textures) -> bool {
+        let floats = |ids: &[u32]| ids.iter().all(|&i| tex.float_constant(i).is_some());
+        let spectra = |ids: &[u32]| ids.iter().all(|&i| tex.spectrum_constant(i).is_some());
+        match self {
+            MaterialKind::Matte(Matte { kd, sigma }) => spectra(&[*kd]) && floats(&[*sigma]),
+            MaterialKind::Plastic(Plastic {
+                kd,
+                ks,
+                roughness,
+                remap: _,
+            }) => spectra(&[*kd, *ks]) && floats(&[*roughness]),
+            MaterialKind::Mirror(Mirror { kr }) => spectra(&[*kr]),
+            MaterialKind::Glass(Glass {
+                kr,
+                kt,
+                eta,
+                urough,
+                vrough,
+                remap: _,
+            }) => spectra(&[*kr, *kt]) && floats(&[*eta, *urough, *vrough]),
+            MaterialKind::Metal(Metal {
+                eta,
+                k,
+                urough,
+                vrough,
+                remap: _,
+            }) => spectra(&[*eta, *k]) && floats(&[*urough, *vrough]),
+            MaterialKind::Uber(Uber {
+                kd,
+                ks,
+                kr,
+                kt,
+                urough,
+                vrough,
+                eta,
+                opacity,
+                remap: _,
+            }) => spectra(&[*kd, *ks, *kr, *kt, *opacity]) && floats(&[*urough, *vrough, *eta]),
+            MaterialKind::Substrate(Substrate {
+                kd,
+                ks,
+                urough,
+                vrough,
+                remap: _,
+            }) => spectra(&[*kd, *ks]) && floats(&[*urough, *vrough]),
+            MaterialKind::Translucent(Translucent {
+                kd,
+                ks,
+                reflect,
+                transmit,
+                roughness,
+                remap: _,
+            }) => spectra(&[*kd, *ks, *reflect, *transmit]) && floats(&[*roughness]),
+            MaterialKind::Mix(_)
+            | MaterialKind::Disney(_)
+            | MaterialKind::Hair(_)
+            | MaterialKind::Fourier(_)
+            | MaterialKind::Subsurface(_)
+            | MaterialKind::KdSubsurface(_)
+            | MaterialKind::Interface => false,
+        }
+    }
+}
+
 /// The absorption of a hair fibre: given, from a colour, or from melanin concentrations.
 #[derive(Clone, Copy, Debug)]
 pub enum HairAbsorption {
@@ -89,6 +158,8 @@ pub struct Material {
     pub kind: MaterialKind,
     /// float texture displacing the surface, or [`NONE`]
     pub bump: u32,
+    /// The lobes at every hit, when they cannot vary (see [`Material::new`]).
+    fixed: Option<Box<FixedLobes>>,
 }
 
 fn alpha(tex: &Textures, id: u32, ctx: &TexCtx, remap: bool) -> f32 {
@@ -105,6 +176,41 @@ pub(crate) fn clamp0(c: Rgb) -> Rgb {
 }
 
 impl Material {
+    /// A material of `kind` with bump map `bump` ([`NONE`] for none), whose texture indices
+    /// refer to `tex`. When its lobes are the same at every hit (no bump map, a kind whose
+    /// lobes depend on its parameters alone, every parameter a constant texture), they are
+    /// built here once, and each hit copies them instead of evaluating the parameters again:
+    /// the same lobes bit for bit, for a copy instead of several hundred instructions (an
+    /// `uber` material's roughness remapping takes logarithms).
+    pub fn new(kind: MaterialKind, bump: u32, tex: &Textures) -> Material {
+        let mut m = Material {
+            kind,
+            bump,
+            fixed: None,
+        };
+        if bump == NONE && m.kind.lobes_are_constant(tex) {
+            let si = SurfaceInteraction::default();
+            let ctx = TexCtx::default();
+            let mut b = Bsdf::empty(TransportMode::Radiance);
+            if m.kind_lobes(
+                &Eval {
+                    si: &si,
+                    ctx: &ctx,
+                    tex,
+                },
+                &mut b,
+            ) {
+                m.fixed = Some(Box::new(b.fixed_lobes()));
+            }
+        }
+        m
+    }
+
+    /// True when the lobes were built once by [`Material::new`].
+    pub fn has_fixed_lobes(&self) -> bool {
+        self.fixed.is_some()
+    }
+
     /// True for the interface material.
     pub fn is_interface(&self) -> bool {
         matches!(self.kind, MaterialKind::Interface)
@@ -158,23 +264,35 @@ impl Material {
             si
         };
         b.reset(si.ns, si.ss, si.n, mode);
+        if let Some(f) = &self.fixed {
+            b.set_lobes(f);
+            return true;
+        }
         let e = Eval { si, ctx, tex };
         match &self.kind {
-            MaterialKind::Interface => return false,
-            MaterialKind::Mix(m) => return m.lobes(all, &e, mode, depth, b),
-            MaterialKind::Matte(m) => m.lobes(&e, b),
-            MaterialKind::Plastic(m) => m.lobes(&e, b),
-            MaterialKind::Mirror(m) => m.lobes(&e, b),
-            MaterialKind::Glass(m) => m.lobes(&e, b),
-            MaterialKind::Metal(m) => m.lobes(&e, b),
-            MaterialKind::Uber(m) => m.lobes(&e, b),
-            MaterialKind::Substrate(m) => m.lobes(&e, b),
-            MaterialKind::Translucent(m) => m.lobes(&e, b),
-            MaterialKind::Disney(m) => m.lobes(&e, b),
-            MaterialKind::Hair(m) => m.lobes(&e, b),
+            MaterialKind::Mix(m) => m.lobes(all, &e, mode, depth, b),
+            _ => self.kind_lobes(&e, b),
+        }
+    }
+
+    /// The lobes of every kind but `mix` (false for an interface and for `mix`).
+    #[inline(always)]
+    fn kind_lobes(&self, e: &Eval<'_>, b: &mut Bsdf) -> bool {
+        match &self.kind {
+            MaterialKind::Interface | MaterialKind::Mix(_) => return false,
+            MaterialKind::Matte(m) => m.lobes(e, b),
+            MaterialKind::Plastic(m) => m.lobes(e, b),
+            MaterialKind::Mirror(m) => m.lobes(e, b),
+            MaterialKind::Glass(m) => m.lobes(e, b),
+            MaterialKind::Metal(m) => m.lobes(e, b),
+            MaterialKind::Uber(m) => m.lobes(e, b),
+            MaterialKind::Substrate(m) => m.lobes(e, b),
+            MaterialKind::Translucent(m) => m.lobes(e, b),
+            MaterialKind::Disney(m) => m.lobes(e, b),
+            MaterialKind::Hair(m) => m.lobes(e, b),
             MaterialKind::Fourier(m) => m.lobes(b),
-            MaterialKind::Subsurface(m) => m.lobes(&e, b),
-            MaterialKind::KdSubsurface(m) => m.lobes(&e, b),
+            MaterialKind::Subsurface(m) => m.lobes(e, b),
+            MaterialKind::KdSubsurface(m) => m.lobes(e, b),
         }
         true
     }
@@ -365,6 +483,16 @@ mod tests {
     use crate::bsdf::{DIFFUSE, GLOSSY, REFLECTION, SPECULAR, TRANSMISSION};
     use crate::geometry::vec3;
 
+    /// The texture mapping (s, t) = (u, v).
+    fn unit_uv() -> crate::textures::Mapping2D {
+        crate::textures::Mapping2D::Uv {
+            su: 1.0,
+            sv: 1.0,
+            du: 0.0,
+            dv: 0.0,
+        }
+    }
+
     fn si() -> SurfaceInteraction {
         SurfaceInteraction {
             n: vec3(0.0, 0.0, 1.0),
@@ -372,6 +500,140 @@ mod tests {
             ss: vec3(1.0, 0.0, 0.0),
             ..Default::default()
         }
+    }
+
+    /// A material exactly as given, its lobes evaluated at every hit.
+    fn evaluated(kind: MaterialKind, bump: u32) -> Material {
+        Material {
+            kind,
+            bump,
+            fixed: None,
+        }
+    }
+
+    #[test]
+    fn fixed_lobes_are_the_evaluated_lobes() {
+        let mut t = Textures::default();
+        let c = |t: &mut Textures, v: f32| t.spectrum_const(crate::spectrum::rgb(v, 0.5 * v, 0.25));
+        let (a, b, k, o) = (
+            c(&mut t, 0.6),
+            c(&mut t, 0.3),
+            c(&mut t, 0.9),
+            c(&mut t, 0.7),
+        );
+        let (r, r2, eta, sigma) = (
+            t.float_const(0.2),
+            t.float_const(0.05),
+            t.float_const(1.33),
+            t.float_const(20.0),
+        );
+        let kinds = [
+            MaterialKind::Matte(Matte { kd: a, sigma }),
+            MaterialKind::Plastic(Plastic {
+                kd: a,
+                ks: b,
+                roughness: r,
+                remap: true,
+            }),
+            MaterialKind::Mirror(Mirror { kr: k }),
+            MaterialKind::Glass(Glass {
+                kr: k,
+                kt: b,
+                eta,
+                urough: r,
+                vrough: r2,
+                remap: false,
+            }),
+            MaterialKind::Metal(Metal {
+                eta: a,
+                k: b,
+                urough: r,
+                vrough: r2,
+                remap: true,
+            }),
+            MaterialKind::Uber(Uber {
+                kd: a,
+                ks: b,
+                kr: k,
+                kt: b,
+                urough: r,
+                vrough: r2,
+                eta,
+                opacity: o,
+                remap: true,
+            }),
+            MaterialKind::Substrate(Substrate {
+                kd: a,
+                ks: b,
+                urough: r,
+                vrough: r2,
+                remap: true,
+            }),
+            MaterialKind::Translucent(Translucent {
+                kd: a,
+                ks: b,
+                reflect: k,
+                transmit: o,
+                roughness: r,
+                remap: false,
+            }),
+        ];
+        // A hit whose frame is not the default one: the fixed lobes take the hit's frame.
+        let mut s = si();
+        s.ns = vec3(0.3, 0.1, 1.0).normalize();
+        s.ss = vec3(1.0, 0.0, -0.3).normalize();
+        s.ss = (s.ss - s.ns * s.ss.dot(s.ns)).normalize();
+        let ctx = tex_ctx(&s, None);
+        for kind in kinds {
+            let fixed = Material::new(kind.clone(), NONE, &t);
+            assert!(fixed.has_fixed_lobes(), "{kind:?}");
+            for mode in [TransportMode::Radiance, TransportMode::Importance] {
+                let x = fixed.bsdf(&[], &s, &ctx, &t, mode).unwrap();
+                let y = evaluated(kind.clone(), NONE)
+                    .bsdf(&[], &s, &ctx, &t, mode)
+                    .unwrap();
+                assert!(!x.lobes().is_empty(), "{kind:?}");
+                assert_eq!(format!("{x:?}"), format!("{y:?}"), "{kind:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn lobes_that_can_vary_are_not_fixed() {
+        let mut t = Textures::default();
+        let half = t.spectrum_const(Rgb::splat(0.5));
+        let zero = t.float_const(0.0);
+        let uv = t.add_spectrum(crate::textures::Texture::Uv { mapping: unit_uv() });
+        let bumps = t.float_const(0.01);
+        let scaled = t.add_spectrum(crate::textures::Texture::Scale(half, half));
+        let matte = |kd| MaterialKind::Matte(Matte { kd, sigma: zero });
+        assert!(Material::new(matte(half), NONE, &t).has_fixed_lobes());
+        // A texture that varies over the surface, a bump map, a texture that is not a
+        // constant (even of constants), a mix and an interface: evaluated at each hit.
+        assert!(!Material::new(matte(uv), NONE, &t).has_fixed_lobes());
+        assert!(!Material::new(matte(half), bumps, &t).has_fixed_lobes());
+        assert!(!Material::new(matte(scaled), NONE, &t).has_fixed_lobes());
+        let mix = MaterialKind::Mix(Mix {
+            m1: 0,
+            m2: 0,
+            amount: half,
+        });
+        assert!(!Material::new(mix, NONE, &t).has_fixed_lobes());
+        assert!(!Material::new(MaterialKind::Interface, NONE, &t).has_fixed_lobes());
+        // The varying one follows its texture.
+        let ctx_at = |u: f32| TexCtx {
+            uv: vec2(u, 0.0),
+            ..Default::default()
+        };
+        let m = Material::new(matte(uv), NONE, &t);
+        let s = si();
+        let lobe_at = |u: f32| {
+            let b = m
+                .bsdf(&[], &s, &ctx_at(u), &t, TransportMode::Radiance)
+                .unwrap();
+            format!("{:?}", b.lobes())
+        };
+        assert_ne!(lobe_at(0.2), lobe_at(0.8));
     }
 
     #[test]
@@ -386,12 +648,9 @@ mod tests {
         let s = si();
         let ctx = tex_ctx(&s, None);
         let count = |m: MaterialKind, flags: u8| {
-            Material {
-                kind: m,
-                bump: NONE,
-            }
-            .bsdf(&[], &s, &ctx, &t, TransportMode::Radiance)
-            .map(|b| b.num_components(flags))
+            Material::new(m, NONE, &t)
+                .bsdf(&[], &s, &ctx, &t, TransportMode::Radiance)
+                .map(|b| b.num_components(flags))
         };
         let all = REFLECTION | TRANSMISSION;
         assert_eq!(
@@ -488,8 +747,8 @@ mod tests {
         let ctx = tex_ctx(&s, None);
         let bsdf_for = |eta: f32, t: &mut Textures| {
             let eta = t.float_const(eta);
-            let m = Material {
-                kind: MaterialKind::Uber(Uber {
+            let m = Material::new(
+                MaterialKind::Uber(Uber {
                     kd,
                     ks,
                     kr,
@@ -500,8 +759,9 @@ mod tests {
                     opacity: one,
                     remap: false,
                 }),
-                bump: NONE,
-            };
+                NONE,
+                t,
+            );
             m.bsdf(&[], &s, &ctx, t, TransportMode::Radiance).unwrap()
         };
         let exact = bsdf_for(1.0, &mut t);
@@ -529,22 +789,17 @@ mod tests {
         let z = t.float_const(0.0);
         let w = t.spectrum_const(Rgb::splat(0.25));
         let mats = vec![
-            Material {
-                kind: MaterialKind::Matte(Matte { kd: a, sigma: z }),
-                bump: NONE,
-            },
-            Material {
-                kind: MaterialKind::Matte(Matte { kd: b, sigma: z }),
-                bump: NONE,
-            },
-            Material {
-                kind: MaterialKind::Mix(Mix {
+            Material::new(MaterialKind::Matte(Matte { kd: a, sigma: z }), NONE, &t),
+            Material::new(MaterialKind::Matte(Matte { kd: b, sigma: z }), NONE, &t),
+            Material::new(
+                MaterialKind::Mix(Mix {
                     m1: 0,
                     m2: 1,
                     amount: w,
                 }),
-                bump: NONE,
-            },
+                NONE,
+                &t,
+            ),
         ];
         let s = si();
         let ctx = tex_ctx(&s, None);
@@ -567,12 +822,7 @@ mod tests {
         let k = 0.5;
         let mut t = Textures::default();
         let ramp = t.add_float(crate::textures::Texture::Bilerp {
-            mapping: crate::textures::Mapping2D::Uv {
-                su: 1.0,
-                sv: 1.0,
-                du: 0.0,
-                dv: 0.0,
-            },
+            mapping: unit_uv(),
             v: [0.0, 0.0, k, k],
         });
         let mut s = si();
@@ -598,21 +848,22 @@ mod tests {
         let r = t.float_const(0.1);
         let s = si();
         let ctx = tex_ctx(&s, None);
-        let sub = Material {
-            kind: MaterialKind::Substrate(Substrate {
+        let sub = Material::new(
+            MaterialKind::Substrate(Substrate {
                 kd: half,
                 ks: half,
                 urough: r,
                 vrough: r,
                 remap: true,
             }),
-            bump: NONE,
-        }
+            NONE,
+            &t,
+        )
         .bsdf(&[], &s, &ctx, &t, TransportMode::Radiance)
         .unwrap();
         assert_eq!(sub.num_components(GLOSSY | REFLECTION), 1);
-        let tr = Material {
-            kind: MaterialKind::Translucent(Translucent {
+        let tr = Material::new(
+            MaterialKind::Translucent(Translucent {
                 kd: half,
                 ks: half,
                 reflect: half,
@@ -620,8 +871,9 @@ mod tests {
                 roughness: r,
                 remap: true,
             }),
-            bump: NONE,
-        }
+            NONE,
+            &t,
+        )
         .bsdf(&[], &s, &ctx, &t, TransportMode::Radiance)
         .unwrap();
         assert_eq!(tr.num_components(DIFFUSE | REFLECTION | TRANSMISSION), 2);

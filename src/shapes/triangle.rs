@@ -121,6 +121,21 @@ impl TriangleMesh {
 
     /// Full surface interaction for a hit on triangle `i` at barycentrics (b0, b1, b2).
     pub fn interaction(&self, i: usize, ray: &Ray, t: f32, b: [f32; 3]) -> SurfaceInteraction {
+        self.interaction_of(i, ray, t, b, [NONE, NONE, 0])
+    }
+
+    /// [`Self::interaction`] with the primitive's material, area light and medium interface
+    /// (`prim`, in that order) filled in: built in place, where setting them afterwards had
+    /// the interaction copied (a 180-byte memory copy per hit).
+    #[inline]
+    pub fn interaction_of(
+        &self,
+        i: usize,
+        ray: &Ray,
+        t: f32,
+        b: [f32; 3],
+        prim: [u32; 3],
+    ) -> SurfaceInteraction {
         let [p0, p1, p2] = self.positions(i);
         let [uv0, uv1, uv2] = self.uvs(i);
         let duv02 = uv0 - uv2;
@@ -211,9 +226,9 @@ impl TriangleMesh {
             dndu,
             dndv,
             wo: -ray.d.normalize_near_unit(),
-            material: NONE,
-            area_light: NONE,
-            medium_interface: 0,
+            material: prim[0],
+            area_light: prim[1],
+            medium_interface: prim[2],
             time: ray.time,
         }
     }

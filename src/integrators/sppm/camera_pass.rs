@@ -175,7 +175,7 @@ pub fn trace_tile(
                 // bounces, MIS-weighted after a bounce that took the BSDF half of a
                 // vertex's direct lighting (`prev`).
                 let sees_emission = depth == 0 || specular_bounce || prev.is_some();
-                let Some(si) = hit else {
+                let Some(si) = hit.as_ref() else {
                     if sees_emission {
                         ld += beta * found_emission(scene, lights, Mis, &ray, None, prev.as_ref());
                     }
@@ -183,12 +183,12 @@ pub fn trace_tile(
                 };
                 path_len += si.t * ray.d.length();
                 let diffs = match &cam_ray {
-                    Some(c) if depth == 0 && crossings == 0 => TexDiffs::at(&si, c, ctx.diff_scale),
+                    Some(c) if depth == 0 && crossings == 0 => TexDiffs::at(si, c, ctx.diff_scale),
                     _ => None,
                 };
                 if !bsdf_at(
                     scene,
-                    &si,
+                    si,
                     TransportMode::Radiance,
                     diffs.as_ref(),
                     &mut bsdf,
@@ -197,16 +197,15 @@ pub fn trace_tile(
                     if crossings > MAX_INTERFACE_CROSSINGS {
                         break;
                     }
-                    medium = scene.medium_after(&si, ray.d, medium);
+                    medium = scene.medium_after(si, ray.d, medium);
                     ray = si.spawn_ray(ray.d);
                     continue;
                 }
                 let wo = si.wo;
                 if sees_emission {
-                    ld += beta * found_emission(scene, lights, Mis, &ray, Some(&si), prev.as_ref());
+                    ld += beta * found_emission(scene, lights, Mis, &ray, Some(si), prev.as_ref());
                 }
-                let is_diffuse = bsdf.num_components(DIFFUSE | REFLECTION | TRANSMISSION) > 0;
-                let is_glossy = bsdf.num_components(GLOSSY | REFLECTION | TRANSMISSION) > 0;
+                let is_diffuse = bsdf.has_component(DIFFUSE | REFLECTION | TRANSMISSION);
                 let ends = is_diffuse || depth + 1 >= max_depth;
                 if let Some(u) = DirectSamples::draw(sampler, rng.is_some(), ends, &bsdf, scene) {
                     ld += beta
@@ -215,17 +214,20 @@ pub fn trace_tile(
                             Some(rng) => light_sample_media(
                                 scene,
                                 lights,
-                                &Scatterer::Surface(&si, &bsdf.view()),
+                                &Scatterer::Surface(si, &bsdf.view()),
                                 medium,
                                 u.choice,
                                 u.light,
                                 DirectStrategy::Light,
                                 rng,
                             ),
-                            None => surface_direct(scene, lights, &si, &bsdf, ends, &u),
+                            None => surface_direct(scene, lights, si, &bsdf, ends, &u),
                         };
                 }
-                if is_diffuse || (is_glossy && depth == max_depth - 1) {
+                if is_diffuse
+                    || (depth == max_depth - 1
+                        && bsdf.has_component(GLOSSY | REFLECTION | TRANSMISSION))
+                {
                     let start = scratch.lobes.len() as u32;
                     scratch.lobes.extend_from_slice(bsdf.lobes());
                     vps[k] = VisiblePoint {
@@ -278,7 +280,7 @@ pub fn trace_tile(
                     if !beta.is_finite() {
                         break;
                     }
-                    medium = scene.medium_after(&si, bs.wi, medium);
+                    medium = scene.medium_after(si, bs.wi, medium);
                     ray = si.spawn_ray(bs.wi);
                 }
                 depth += 1;
@@ -316,7 +318,7 @@ impl DirectSamples {
         scene: &crate::scene::Scene,
     ) -> Option<DirectSamples> {
         let lit = media
-            || (bsdf.num_components(crate::bsdf::ALL & !crate::bsdf::SPECULAR) > 0
+            || (bsdf.has_component(crate::bsdf::ALL & !crate::bsdf::SPECULAR)
                 && !scene.lights.is_empty());
         if !lit {
             sampler.skip(5);

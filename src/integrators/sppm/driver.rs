@@ -508,11 +508,13 @@ impl<'a> Sppm<'a> {
                         tally,
                         ..
                     } = ch;
+                    let mut bsdf = crate::bsdf::Bsdf::empty(crate::bsdf::TransportMode::Importance);
                     for k in lo..(lo + PHOTON_CHUNK as u64).min(ppi) {
                         photon_pass::trace_photon(
                             ctx,
                             iter,
                             k,
+                            &mut bsdf,
                             stats,
                             tally,
                             |p, wi, b, s| {
@@ -656,11 +658,13 @@ impl<'a> Sppm<'a> {
                     stats,
                     tally,
                 } = ch;
+                let mut bsdf = crate::bsdf::Bsdf::empty(crate::bsdf::TransportMode::Importance);
                 for k in start..(start + PHOTON_CHUNK as u64).min(hi) {
                     photon_pass::trace_photon(
                         ctx,
                         iter,
                         k,
+                        &mut bsdf,
                         stats,
                         tally,
                         |p, wi, beta, s| {

@@ -139,12 +139,16 @@ fn emission_medium(
 
 /// Trace photon `k` of `iteration`; `on_hit(p, wi, β)` is called at every hit from the
 /// second on (where the photon is deposited) and says whether a visible point can see it
-/// there, which `tally` records for the photon's light.
+/// there, which `tally` records for the photon's light. `bsdf` is scratch memory for the
+/// photon's BSDFs (one for many photons: making an empty one copies its lobe array, a
+/// memory copy per photon).
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub fn trace_photon(
     ctx: &SppmContext<'_>,
     iteration: u32,
     k: u64,
+    bsdf: &mut crate::bsdf::Bsdf,
     stats: &mut PhotonStats,
     tally: &mut super::photon_lights::LightTally,
     mut on_hit: impl FnMut(crate::geometry::Vec3, crate::geometry::Vec3, Rgb, &mut PhotonStats) -> bool,
@@ -190,7 +194,6 @@ pub fn trace_photon(
     let mut ray = le.ray;
     let mut depth = 0u32;
     let mut crossings = 0u32;
-    let mut bsdf = crate::bsdf::Bsdf::empty(TransportMode::Importance);
     let mut medium = scene.light_media.get(light_idx).copied().unwrap_or(NONE);
     if scene.has_media() {
         medium = emission_medium(scene, light, &ray, medium);
@@ -244,7 +247,7 @@ pub fn trace_photon(
                 tally.reached[light_idx] += 1;
             }
         }
-        if !bsdf_at(scene, &si, TransportMode::Importance, None, &mut bsdf) {
+        if !bsdf_at(scene, &si, TransportMode::Importance, None, bsdf) {
             crossings += 1;
             if crossings > super::camera_pass::MAX_INTERFACE_CROSSINGS {
                 break;

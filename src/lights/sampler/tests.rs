@@ -97,6 +97,7 @@ fn tree_only(lights: &[Light], g: &Geometry) -> LightSampler {
         tree,
         power,
         w: 1.0,
+        single: None,
     }
 }
 
@@ -354,4 +355,40 @@ fn paired_importance_equals_the_scalar_one_bit_for_bit() {
     }
     // Both branches of the cutoff were exercised.
     assert!(zeros > 1000 && zeros < 19_000, "{zeros} zero importances");
+}
+
+#[test]
+fn one_light_is_chosen_as_the_general_walk_chooses_it() {
+    let (g, lights) = many_lights(5);
+    // One area light (bounded: the tree is a leaf), and one light that is unbounded.
+    let infinite = lights
+        .iter()
+        .position(|l| l.bounds(&g).is_none() && l.power().luminance() > 0.0)
+        .expect("many_lights has an unbounded light");
+    for one in [&lights[..1], &lights[infinite..infinite + 1]] {
+        let fast = LightSampler::bvh(one, &g);
+        let LightSampler::Bvh {
+            tree,
+            power,
+            w,
+            single,
+        } = fast.clone()
+        else {
+            unreachable!()
+        };
+        assert!(single.is_some());
+        let general = LightSampler::Bvh {
+            tree,
+            power,
+            w,
+            single: None,
+        };
+        let mut rng = Rng::new(9);
+        for (p, n) in receivers(300, 13) {
+            let u = rng.uniform();
+            assert_eq!(fast.sample(p, n, u), general.sample(p, n, u));
+            let (a, b) = (fast.pmf(p, n, 0), general.pmf(p, n, 0));
+            assert_eq!(a.to_bits(), b.to_bits());
+        }
+    }
 }

@@ -52,7 +52,8 @@ impl Builder {
         self.check_material_values(&kind, geom, mp, loc)?;
         let bump = self.float_tex_opt(geom, mp, "bumpmap")?.unwrap_or(NONE);
         mp.mark_used("type");
-        self.materials.push(Material { kind, bump });
+        self.materials
+            .push(Material::new(kind, bump, &self.textures));
         Ok((self.materials.len() - 1) as u32)
     }
 
