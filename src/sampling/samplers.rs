@@ -36,11 +36,30 @@ pub fn mix64(mut z: u64) -> u64 {
 /// Hash of a fixed number of words under a seed (no allocation).
 #[inline(always)]
 fn hash_words<const N: usize>(seed: u64, words: [u64; N]) -> u64 {
+    mix64(hash_prefix(seed, words))
+}
+
+/// The state of [`hash_words`] after `words`, before its final mix: a sampler hashes each
+/// pixel sample's leading words once (in `start_pixel_sample`) and continues from there with
+/// [`hash_continue`] for each dimension, to the same value bit for bit.
+#[inline(always)]
+fn hash_prefix<const N: usize>(seed: u64, words: [u64; N]) -> u64 {
     let mut h = mix64(seed ^ 0x6a09_e667_f3bc_c909);
     for w in words {
-        h = mix64(h ^ w).wrapping_add(0x9e37_79b9_7f4a_7c15);
+        h = hash_step(h, w);
     }
-    mix64(h)
+    h
+}
+
+#[inline(always)]
+fn hash_step(h: u64, w: u64) -> u64 {
+    mix64(h ^ w).wrapping_add(0x9e37_79b9_7f4a_7c15)
+}
+
+/// [`hash_words`] of the words of `prefix` (from [`hash_prefix`]) followed by `last`.
+#[inline(always)]
+fn hash_continue(prefix: u64, last: u64) -> u64 {
+    mix64(hash_step(prefix, last))
 }
 
 /// Packs a pixel into one word (two's-complement coordinates, so negative pixels are distinct).
@@ -163,14 +182,17 @@ struct SampleState {
     pixel: [i32; 2],
     index: u32,
     dim: u32,
+    /// the sampler's per-sample hash prefix (see [`hash_prefix`]; unused by some samplers)
+    key: u64,
 }
 
 impl SampleState {
     #[inline]
-    fn start(&mut self, pixel: [i32; 2], index: u32) {
+    fn start(&mut self, pixel: [i32; 2], index: u32, key: u64) {
         self.pixel = pixel;
         self.index = index;
         self.dim = 0;
+        self.key = key;
     }
 
     /// Returns the current dimension and advances the counter by `n`.
@@ -188,15 +210,16 @@ impl SampleState {
     }
 }
 
-/// Implements the common public methods on a sampler type given its `value_1d(dim)` and
-/// `value_2d(dim)` methods.
+/// Implements the common public methods on a sampler type given its `value_1d(dim)`,
+/// `value_2d(dim)` and `key(pixel, index)` methods.
 macro_rules! sampler_methods {
     ($t:ty) => {
         impl $t {
             /// Begins sample `index` of `pixel` and resets the dimension counter to 0.
             #[inline]
             pub fn start_pixel_sample(&mut self, pixel: [i32; 2], index: u32) {
-                self.state.start(pixel, index);
+                let key = self.key(pixel, index);
+                self.state.start(pixel, index, key);
             }
 
             /// Next 1-D sample value in `[0, 1)`; consumes one dimension.
@@ -258,13 +281,16 @@ impl IndependentSampler {
         self.spp
     }
 
+    /// The hash prefix of (pixel, index).
+    #[inline]
+    fn key(&self, pixel: [i32; 2], index: u32) -> u64 {
+        hash_prefix(self.seed, [pack_pixel(pixel), u64::from(index)])
+    }
+
+    /// `hash_words(seed, [pixel, index, dim])`, from the sample's prefix.
     #[inline]
     fn value_1d(&self, dim: u32) -> f32 {
-        let s = &self.state;
-        unit_from_hash(hash_words(
-            self.seed,
-            [pack_pixel(s.pixel), u64::from(s.index), u64::from(dim)],
-        ))
+        unit_from_hash(hash_continue(self.state.key, u64::from(dim)))
     }
 
     #[inline]
@@ -323,15 +349,21 @@ impl StratifiedSampler {
         permutation_element(s.index % spp, spp, h as u32)
     }
 
-    /// Offset inside the stratum for dimension `dim`.
+    /// The jitter's hash prefix of (pixel, index).
+    #[inline]
+    fn key(&self, pixel: [i32; 2], index: u32) -> u64 {
+        hash_prefix(
+            self.seed ^ TAG_JITTER,
+            [pack_pixel(pixel), u64::from(index)],
+        )
+    }
+
+    /// Offset inside the stratum for dimension `dim`: `hash_words(seed ^ TAG_JITTER, [pixel,
+    /// index, dim])`, from the sample's prefix.
     #[inline]
     fn offset(&self, dim: u32) -> f32 {
         if self.jitter {
-            let s = &self.state;
-            unit_from_hash(hash_words(
-                self.seed ^ TAG_JITTER,
-                [pack_pixel(s.pixel), u64::from(s.index), u64::from(dim)],
-            ))
+            unit_from_hash(hash_continue(self.state.key, u64::from(dim)))
         } else {
             0.5
         }
@@ -498,7 +530,7 @@ impl HaltonSampler {
     /// Begins sample `index` of `pixel` and resets the dimension counter to 0.
     #[inline]
     pub fn start_pixel_sample(&mut self, pixel: [i32; 2], index: u32) {
-        self.state.start(pixel, index);
+        self.state.start(pixel, index, 0);
         if self.offset_pixel != Some(pixel) {
             self.pixel_offset = self.pixel_offset(pixel);
             self.offset_pixel = Some(pixel);
@@ -588,10 +620,17 @@ impl SobolSampler {
         self.spp
     }
 
+    /// The hash prefix of the pixel.
+    #[inline]
+    fn key(&self, pixel: [i32; 2], _index: u32) -> u64 {
+        hash_prefix(self.seed, [pack_pixel(pixel)])
+    }
+
+    /// Dimension `dim`'s scramble is `hash_words(seed, [pixel, dim])`, from the pixel's prefix.
     #[inline]
     fn value_1d(&self, dim: u32) -> f32 {
         let s = &self.state;
-        let h = hash_words(self.seed, [pack_pixel(s.pixel), u64::from(dim)]);
+        let h = hash_continue(s.key, u64::from(dim));
         let dim = dim as usize;
         let (sobol_dim, index) = if dim < SOBOL_DIMENSIONS {
             (dim, s.index)
@@ -646,6 +685,12 @@ impl ZeroTwoSampler {
     /// Samples per pixel (a power of two).
     pub fn samples_per_pixel(&self) -> u32 {
         self.spp
+    }
+
+    /// Unused: the two kinds of value hash under different seeds.
+    #[inline]
+    fn key(&self, _pixel: [i32; 2], _index: u32) -> u64 {
+        0
     }
 
     #[inline]
@@ -868,6 +913,26 @@ mod tests {
         let a: Vec<u32> = (0..64).map(|i| permutation_element(i, 64, 1)).collect();
         let b: Vec<u32> = (0..64).map(|i| permutation_element(i, 64, 2)).collect();
         assert_ne!(a, b);
+    }
+
+    #[test]
+    fn a_hash_continued_from_its_prefix_is_the_whole_hash() {
+        let mut r = 0x1234_5678_9abc_def0u64;
+        for _ in 0..1000 {
+            let mut next = || {
+                r = mix64(r.wrapping_add(1));
+                r
+            };
+            let (seed, a, b, c) = (next(), next(), next(), next());
+            assert_eq!(
+                hash_continue(hash_prefix(seed, [a, b]), c),
+                hash_words(seed, [a, b, c])
+            );
+            assert_eq!(
+                hash_continue(hash_prefix(seed, [a]), b),
+                hash_words(seed, [a, b])
+            );
+        }
     }
 
     #[test]
