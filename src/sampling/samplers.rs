@@ -574,7 +574,14 @@ impl HaltonSampler {
             0 => radical_inverse(0, g >> self.base_exponents[0]),
             1 => radical_inverse(1, g / self.base_scales[1]),
             _ => {
-                let d = 2 + (dim as usize - 2) % (PRIME_TABLE_SIZE - 2);
+                // Dimensions past the last prime wrap back to dimension 2 (the test first:
+                // a remainder by 1022 is a dozen instructions per value).
+                let d = dim as usize;
+                let d = if d < PRIME_TABLE_SIZE {
+                    d
+                } else {
+                    2 + (d - 2) % (PRIME_TABLE_SIZE - 2)
+                };
                 self.permutations.scrambled_radical_inverse(d, g)
             }
         }
@@ -1000,6 +1007,26 @@ mod tests {
             assert!((f64::from(p[0]) - fx).abs() < 1e-5);
             assert!((f64::from(p[1]) - fy).abs() < 1e-5);
         }
+    }
+
+    #[test]
+    fn halton_dimensions_past_the_last_prime_wrap_back_to_dimension_two() {
+        let mut s = HaltonSampler::new(16, [64, 64], 3);
+        let values = |s: &mut HaltonSampler, dims: &[u32]| -> Vec<f32> {
+            dims.iter()
+                .map(|&d| {
+                    s.start_pixel_sample([5, 7], 9);
+                    s.skip(d);
+                    s.get_1d()
+                })
+                .collect()
+        };
+        let n = PRIME_TABLE_SIZE as u32;
+        let wrapped = values(&mut s, &[n, n + 1, 2 * n - 3, n - 1]);
+        let own = values(&mut s, &[2, 3, n - 1, n - 1]);
+        assert_eq!(wrapped[..3], own[..3]);
+        // The last prime's dimension is its own, not a wrapped one.
+        assert_ne!(own[3], values(&mut s, &[2])[0]);
     }
 
     #[test]
