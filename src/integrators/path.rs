@@ -12,7 +12,7 @@
 //! the image does not depend on the thread count).
 
 use super::direct::{bsdf_at, found_emission, light_sample_mis, DirectStrategy, PrevVertex};
-use crate::bsdf::{TransportMode, SPECULAR, TRANSMISSION};
+use crate::bsdf::{Bsdf, TransportMode, SPECULAR, TRANSMISSION};
 use crate::filters::FilterSampler;
 use crate::geometry::vec2;
 use crate::integrators::sppm::{RenderError, RenderOptions, RenderReport, TiledPixels};
@@ -80,9 +80,25 @@ pub fn li(
     scene: &Scene,
     settings: &PathSettings,
     lights: &LightSampler,
+    ray: crate::geometry::Ray,
+    sampler: &mut Sampler,
+    primary: Option<(&crate::camera::CameraRay, f32)>,
+) -> Rgb {
+    let mut bsdf = Bsdf::empty(TransportMode::Radiance);
+    li_in(scene, settings, lights, ray, sampler, primary, &mut bsdf)
+}
+
+/// [`li`] building each vertex's BSDF in `bsdf` (a radiance-mode scratch that a tile's paths
+/// share: every vertex overwrites it before reading it, and making an empty one is a
+/// memory copy of the whole BSDF per path).
+fn li_in(
+    scene: &Scene,
+    settings: &PathSettings,
+    lights: &LightSampler,
     mut ray: crate::geometry::Ray,
     sampler: &mut Sampler,
     primary: Option<(&crate::camera::CameraRay, f32)>,
+    bsdf: &mut Bsdf,
 ) -> Rgb {
     let mut l = Rgb::BLACK;
     let mut beta = Rgb::WHITE;
@@ -90,7 +106,6 @@ pub fn li(
     let mut eta_scale = 1.0f32;
     let mut bounces = 0u32;
     let mut crossings = 0u32;
-    let mut bsdf = crate::bsdf::Bsdf::empty(TransportMode::Radiance);
     loop {
         let hit = scene.intersect(&ray);
         l += beta
@@ -112,13 +127,7 @@ pub fn li(
             }
             _ => None,
         };
-        if !bsdf_at(
-            scene,
-            si,
-            TransportMode::Radiance,
-            diffs.as_ref(),
-            &mut bsdf,
-        ) {
+        if !bsdf_at(scene, si, TransportMode::Radiance, diffs.as_ref(), bsdf) {
             crossings += 1;
             if crossings > crate::integrators::sppm::camera_pass::MAX_INTERFACE_CROSSINGS {
                 break;
@@ -176,7 +185,7 @@ pub fn li(
         if let Some(m) = subsurface {
             // Light refracted into a translucent object leaves it elsewhere.
             let ctx = crate::materials::tex_ctx(si, diffs.as_ref());
-            let Some(exit) = leave_object(scene, settings, lights, si, m, &ctx, &bsdf, sampler)
+            let Some(exit) = leave_object(scene, settings, lights, si, m, &ctx, bsdf, sampler)
             else {
                 break;
             };
@@ -223,7 +232,7 @@ fn leave_object(
     si: &crate::shapes::SurfaceInteraction,
     m: &crate::materials::Material,
     ctx: &crate::textures::TexCtx,
-    bsdf: &crate::bsdf::Bsdf,
+    bsdf: &Bsdf,
     sampler: &mut Sampler,
 ) -> Option<Leaving> {
     let b = m.bssrdf(si, ctx, &scene.textures)?;
@@ -306,6 +315,7 @@ impl TileTracer<'_> {
     fn samples(
         &self,
         s: &mut Sampler,
+        bsdf: &mut Bsdf,
         px: usize,
         py: usize,
         range: std::ops::Range<u32>,
@@ -330,20 +340,20 @@ impl TileTracer<'_> {
                 if let Some(t) = time {
                     ray = scene.camera.retime(ray, t);
                 }
-                super::volpath::li(scene, self.settings, self.lights, ray, s)
+                super::volpath::li(scene, self.settings, self.lights, ray, s, bsdf)
             } else if scene.needs_differentials {
                 let mut cr = scene.camera.generate_ray(p_film, lens);
                 if let Some(t) = time {
                     cr = scene.camera.retime_all(cr, t);
                 }
                 let diffs = Some((&cr, self.diff_scale));
-                li(scene, self.settings, self.lights, cr.ray, s, diffs)
+                li_in(scene, self.settings, self.lights, cr.ray, s, diffs, bsdf)
             } else {
                 let mut ray = scene.camera.generate_ray_main(p_film, lens);
                 if let Some(t) = time {
                     ray = scene.camera.retime(ray, t);
                 }
-                li(scene, self.settings, self.lights, ray, s, None)
+                li_in(scene, self.settings, self.lights, ray, s, None, bsdf)
             };
             // The last guard: a non-finite sample is dropped and counted.
             if !l.is_finite() {
@@ -385,11 +395,19 @@ fn render_pass(
         }
         let _flush = crate::integrators::fpenv::FlushDenormals::new();
         let mut s = t.sampler.clone();
+        let mut bsdf = Bsdf::empty(TransportMode::Radiance);
         out.copy_from_slice(&sums[tile.start..tile.start + tile.w * tile.h]);
         for ty in 0..tile.h {
             for tx in 0..tile.w {
                 let acc = &mut out[ty * tile.w + tx];
-                t.samples(&mut s, tile.x0 + tx, tile.y0 + ty, range.clone(), acc);
+                t.samples(
+                    &mut s,
+                    &mut bsdf,
+                    tile.x0 + tx,
+                    tile.y0 + ty,
+                    range.clone(),
+                    acc,
+                );
             }
         }
     });

@@ -141,13 +141,15 @@ struct PathState {
     medium: u32,
 }
 
-/// Radiance along one camera path in a scene with media.
+/// Radiance along one camera path in a scene with media, building each vertex's BSDF in
+/// `bsdf` (a radiance-mode scratch that a tile's paths share, as in [`super::path`]).
 pub fn li(
     scene: &Scene,
     settings: &PathSettings,
     lights: &LightSampler,
     mut ray: Ray,
     sampler: &mut Sampler,
+    bsdf: &mut crate::bsdf::Bsdf,
 ) -> Rgb {
     let mut rng = Rng::new((f64::from(sampler.get_1d()) * 4_294_967_296.0) as u64);
     let mut st = PathState {
@@ -159,7 +161,6 @@ pub fn li(
         medium: scene.camera_medium,
     };
     let mut crossings = 0u32;
-    let mut bsdf = crate::bsdf::Bsdf::empty(TransportMode::Radiance);
     loop {
         let hit = scene.intersect(&ray);
         if st.medium != NONE {
@@ -194,7 +195,7 @@ pub fn li(
         if st.bounces >= settings.max_depth {
             break;
         }
-        if !bsdf_at(scene, si, TransportMode::Radiance, None, &mut bsdf) {
+        if !bsdf_at(scene, si, TransportMode::Radiance, None, bsdf) {
             crossings += 1;
             if crossings > crate::integrators::sppm::camera_pass::MAX_INTERFACE_CROSSINGS {
                 break;
@@ -204,7 +205,7 @@ pub fn li(
             continue;
         }
         match surface_vertex(
-            scene, settings, lights, &mut st, si, &bsdf, sampler, &mut rng,
+            scene, settings, lights, &mut st, si, bsdf, sampler, &mut rng,
         ) {
             Some(next) => ray = next,
             None => break,
