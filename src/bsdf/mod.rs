@@ -31,6 +31,9 @@ pub const GLOSSY: u8 = 8;
 pub const SPECULAR: u8 = 16;
 /// All lobes.
 pub const ALL: u8 = REFLECTION | TRANSMISSION | DIFFUSE | GLOSSY | SPECULAR;
+/// Marks, in [`Lobe::kind_flags`], the kinds that [`Lobe::is_composite`] names (never in a
+/// lobe's flags).
+const COMPOSITE: u8 = 0x80;
 
 /// Most lobes one BSDF holds (pbrt-v3's limit).
 pub const MAX_LOBES: usize = 8;
@@ -309,6 +312,20 @@ impl Lobe {
     /// The lobe's flags.
     #[inline]
     pub fn flags(&self) -> u8 {
+        match self.kind_flags() {
+            0 => self.disney_flags(),
+            k => k & ALL,
+        }
+    }
+
+    /// The flags every lobe of this kind has, with [`COMPOSITE`] set for the kinds that
+    /// [`Self::matches`] treats as composite; 0 for a Disney lobe, whose parameters decide
+    /// its flags. Constants only, so that the match compiles to a table look-up: the hot
+    /// loops over a BSDF's lobes ask every lobe for its flags, and a jump per lobe (or a
+    /// call, which the Disney arm had in every `flags`) was 2–3 % of a path tracer's
+    /// instructions.
+    #[inline(always)]
+    fn kind_flags(&self) -> u8 {
         match self {
             Lobe::Lambertian { .. } | Lobe::OrenNayar { .. } | Lobe::SubsurfaceExit { .. } => {
                 REFLECTION | DIFFUSE
@@ -319,8 +336,19 @@ impl Lobe {
             Lobe::FresnelSpecular { .. } => REFLECTION | TRANSMISSION | SPECULAR,
             Lobe::MicrofacetReflection { .. } | Lobe::FresnelBlend { .. } => REFLECTION | GLOSSY,
             Lobe::MicrofacetTransmission { .. } => TRANSMISSION | GLOSSY,
+            Lobe::Disney(_) => 0,
+            Lobe::Hair { .. } | Lobe::Fourier { .. } => {
+                REFLECTION | TRANSMISSION | GLOSSY | COMPOSITE
+            }
+        }
+    }
+
+    /// A Disney lobe's flags (0 for any other lobe).
+    #[cold]
+    fn disney_flags(&self) -> u8 {
+        match self {
             Lobe::Disney(d) => disney_flags(d),
-            Lobe::Hair { .. } | Lobe::Fourier { .. } => REFLECTION | TRANSMISSION | GLOSSY,
+            _ => 0,
         }
     }
 
@@ -393,13 +421,14 @@ impl Lobe {
     /// a part of a requested type, on a requested side).
     #[inline]
     pub fn matches(&self, flags: u8) -> bool {
-        let f = self.flags();
-        if self.is_composite() {
-            let types = DIFFUSE | GLOSSY | SPECULAR;
-            let sides = REFLECTION | TRANSMISSION;
-            return f & flags & types != 0 && f & flags & sides != 0 && f & SPECULAR & !flags == 0;
+        let k = self.kind_flags();
+        if k != 0 && k & COMPOSITE == 0 {
+            return k & flags == k;
         }
-        f & flags == f
+        let f = self.flags();
+        let types = DIFFUSE | GLOSSY | SPECULAR;
+        let sides = REFLECTION | TRANSMISSION;
+        f & flags & types != 0 && f & flags & sides != 0 && f & SPECULAR & !flags == 0
     }
 
     /// Scale the lobe's colour by `s` (how `mix` materials weight their parts).

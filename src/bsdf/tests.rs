@@ -385,3 +385,36 @@ fn outgoing_bsdf_is_bsdf_f_bit_for_bit() {
     // The comparison is not vacuous: most pairs have a value.
     assert!(admitted > 20_000, "{admitted}");
 }
+
+#[test]
+fn flags_and_matching_follow_their_definitions_for_every_kind() {
+    // The table-driven `kind_flags` against the rules spelt out: a simple lobe matches
+    // flags that contain all of its own; a composite one (Disney, hair, Fourier) matches
+    // when it shares a type and a side and the flags allow specular if it has it.
+    let mut lobes: Vec<Lobe> = cases().into_iter().flat_map(|(_, l)| l).collect();
+    lobes.push(Lobe::SpecularReflection {
+        r: Rgb::WHITE,
+        fresnel: Fresnel::NoOp,
+    });
+    lobes.push(Lobe::FresnelSpecular {
+        r: Rgb::WHITE,
+        t: Rgb::WHITE,
+        eta_a: 1.0,
+        eta_b: 1.5,
+    });
+    for l in &lobes {
+        let f = l.flags();
+        assert_eq!(f & !ALL, 0, "{l:?}");
+        assert_ne!(f, 0, "{l:?}");
+        for flags in 0..=ALL {
+            let want = if l.is_composite() {
+                let types = DIFFUSE | GLOSSY | SPECULAR;
+                let sides = REFLECTION | TRANSMISSION;
+                f & flags & types != 0 && f & flags & sides != 0 && f & SPECULAR & !flags == 0
+            } else {
+                f & flags == f
+            };
+            assert_eq!(l.matches(flags), want, "{l:?} {flags}");
+        }
+    }
+}
