@@ -20,7 +20,7 @@ use super::Light;
 use crate::accel::Geometry;
 use crate::geometry::{Bounds3, Vec3, PI};
 use crate::sampling::{Distribution1D, ONE_MINUS_EPSILON};
-use pair::Pair;
+use pair::Quad;
 
 mod pair;
 
@@ -206,7 +206,8 @@ fn union_cones(a: (Vec3, f32, f32), b: (Vec3, f32, f32)) -> (Vec3, f32, f32) {
 struct Node {
     /// leaf: the light index; interior: the second child (the first follows the node)
     index: u32,
-    /// interior: its children's importance in [`LightBvh::pairs`]; leaf: `u32::MAX`
+    /// interior: the number of its pair of children, whose importance is slot `pair % 2` of
+    /// [`LightBvh::quads`]`[pair / 2]`; leaf: `u32::MAX`
     pair: u32,
 }
 
@@ -220,8 +221,10 @@ impl Node {
 #[derive(Clone, Debug)]
 pub struct LightBvh {
     nodes: Vec<Node>,
-    /// the two children's importance of every interior node
-    pairs: Vec<Pair>,
+    /// the two children's importance of every interior node, two nodes to a quad
+    quads: Vec<Quad>,
+    /// interior nodes
+    pairs: usize,
     /// unbounded lights (infinite, distant), chosen beside the tree
     unbounded: Vec<u32>,
     /// for every light: (depth, turns) of its leaf, bit k set = the second child at depth k;
@@ -230,6 +233,10 @@ pub struct LightBvh {
     /// probability of choosing one given unbounded light
     p_unbounded: f32,
 }
+
+/// Trees of at most this many quads (nine lights) have all their nodes' importance evaluated
+/// before the walk.
+const SMALL_QUADS: usize = 4;
 
 /// Deepest tree the 64-bit trails can describe; deeper subtrees become power-weighted
 /// chains of leaves (never reached with the binned builder on real scenes).
@@ -250,7 +257,8 @@ impl LightBvh {
         }
         let mut bvh = LightBvh {
             nodes: Vec::with_capacity(2 * items.len()),
-            pairs: Vec::with_capacity(items.len()),
+            quads: Vec::with_capacity(items.len().div_ceil(2)),
+            pairs: 0,
             trail: vec![(u32::MAX, 0); bounds.len()],
             p_unbounded: 0.0,
             unbounded,
@@ -283,8 +291,11 @@ impl LightBvh {
         let lb = items[1..]
             .iter()
             .fold(items[0].1, |acc, (_, b)| acc.union(b));
-        let pair = self.pairs.len();
-        self.pairs.push(Pair::default());
+        let pair = self.pairs;
+        self.pairs += 1;
+        if pair.is_multiple_of(2) {
+            self.quads.push(Quad::default());
+        }
         self.nodes.push(Node {
             index: 0,
             pair: pair as u32,
@@ -298,7 +309,7 @@ impl LightBvh {
         let (_, lb0) = self.build(left, depth + 1, turns);
         let (r, lb1) = self.build(right, depth + 1, turns | (1u64 << depth.min(63)));
         self.nodes[at].index = r as u32;
-        self.pairs[pair] = Pair::new(&Importance::new(&lb0), &Importance::new(&lb1));
+        self.quads[pair / 2].set(pair % 2, &Importance::new(&lb0), &Importance::new(&lb1));
         (at, lb)
     }
 
@@ -317,15 +328,32 @@ impl LightBvh {
         if self.nodes.is_empty() {
             return None;
         }
-        let mut pmf = 1.0 - self.p_unbounded * nu as f32;
+        let pmf = 1.0 - self.p_unbounded * nu as f32;
+        if self.quads.len() <= SMALL_QUADS {
+            let v = self.all_pairs(p, n);
+            self.walk(u, pmf, |k| (v[2 * k], v[2 * k + 1]))
+        } else {
+            self.walk(u, pmf, |k| self.pair(k, p, n))
+        }
+    }
+
+    /// The walk of [`Self::sample`] from the root with what is left of `u` and of the
+    /// probability, taking each node's children's importance from `pair(node.pair)`.
+    #[inline(always)]
+    fn walk(
+        &self,
+        mut u: f32,
+        mut pmf: f32,
+        pair: impl Fn(usize) -> (f32, f32),
+    ) -> Option<(usize, f32)> {
         let mut at = 0usize;
         loop {
-            let node = &self.nodes[at];
+            let node = self.nodes.get(at)?;
             if node.leaf() {
                 return Some((node.index as usize, pmf));
             }
             let (c0, c1) = (at + 1, node.index as usize);
-            let (i0, i1) = self.pairs[node.pair as usize].at(p, n);
+            let (i0, i1) = pair(node.pair as usize);
             if i0 == 0.0 && i1 == 0.0 {
                 return None;
             }
@@ -343,9 +371,31 @@ impl LightBvh {
         }
     }
 
+    /// The importance of the children of interior node number `k` at `p`, `n`.
+    #[inline(always)]
+    fn pair(&self, k: usize, p: Vec3, n: Vec3) -> (f32, f32) {
+        let v = self.quads.get(k / 2).map_or([0.0; 4], |q| q.at(p, n));
+        let s = 2 * (k % 2);
+        (v[s], v[s + 1])
+    }
+
+    /// Every interior node's children's importance at `p`, `n` (a tree of at most
+    /// [`SMALL_QUADS`] quads): child `j` of node `k` at `2 k + j`. The quads are independent,
+    /// so their evaluations overlap, where a walk evaluates one node's after the other's.
+    #[inline(always)]
+    fn all_pairs(&self, p: Vec3, n: Vec3) -> [f32; 4 * SMALL_QUADS] {
+        let mut v = [0.0f32; 4 * SMALL_QUADS];
+        for (q, out) in self.quads.iter().zip(v.chunks_exact_mut(4)) {
+            out.copy_from_slice(&q.at(p, n));
+        }
+        v
+    }
+
     /// The probability that [`Self::sample`] at (`p`, `n`) chooses `light`.
     pub fn pmf(&self, p: Vec3, n: Vec3, light: usize) -> f32 {
-        let (depth, turns) = self.trail[light];
+        let Some(&(depth, turns)) = self.trail.get(light) else {
+            return 0.0;
+        };
         if depth == u32::MAX {
             return if self.unbounded.contains(&(light as u32)) {
                 self.p_unbounded
@@ -353,12 +403,31 @@ impl LightBvh {
                 0.0
             };
         }
-        let mut pmf = 1.0 - self.p_unbounded * self.unbounded.len() as f32;
+        let pmf = 1.0 - self.p_unbounded * self.unbounded.len() as f32;
+        if self.quads.len() <= SMALL_QUADS {
+            let v = self.all_pairs(p, n);
+            self.retrace(depth, turns, pmf, |k| (v[2 * k], v[2 * k + 1]))
+        } else {
+            self.retrace(depth, turns, pmf, |k| self.pair(k, p, n))
+        }
+    }
+
+    /// The walk of [`Self::pmf`]: the `depth` turns of `turns` from the root.
+    #[inline(always)]
+    fn retrace(
+        &self,
+        depth: u32,
+        turns: u64,
+        mut pmf: f32,
+        pair: impl Fn(usize) -> (f32, f32),
+    ) -> f32 {
         let mut at = 0usize;
         for k in 0..depth as usize {
-            let node = &self.nodes[at];
+            let Some(node) = self.nodes.get(at) else {
+                return 0.0;
+            };
             let (c0, c1) = (at + 1, node.index as usize);
-            let (i0, i1) = self.pairs[node.pair as usize].at(p, n);
+            let (i0, i1) = pair(node.pair as usize);
             if i0 == 0.0 && i1 == 0.0 {
                 return 0.0;
             }

@@ -1,8 +1,11 @@
-//! The importance of an interior light-BVH node's two children, evaluated together in two
-//! SIMD lanes: every step down the tree needs both, and the scalar [`Importance::at`] spent
-//! two square roots, a division and a reciprocal per child one after the other.
+//! The importance of light-BVH children evaluated four at a time in SIMD lanes: a [`Quad`]
+//! holds the two children of two interior nodes (lanes 0, 1 and 2, 3). Every step down the
+//! tree needs both children of a node, and the scalar [`Importance::at`] spent two square
+//! roots, a division and a reciprocal per child one after the other; a small tree's quads
+//! are all evaluated at once before the walk, which then only looks values up (see
+//! [`super::LightBvh`]).
 //!
-//! [`Pair::at`] performs, lane by lane, exactly the operations of [`Importance::at`] in the
+//! [`Quad::at`] performs, lane by lane, exactly the operations of [`Importance::at`] in the
 //! same order (IEEE single precision, no fused multiply-adds), so the two agree bit for bit
 //! (up to the sign of a zero); the tests check this. Its maxima are `fast_max` (SSE `maxps`,
 //! which returns the second operand when either is NaN): the second operand is never NaN
@@ -12,28 +15,30 @@ use super::Importance;
 use crate::geometry::Vec3;
 use wide::f32x4;
 
-/// Two children's [`Importance`] side by side: lane 0 the first child, lane 1 the second.
-/// Each field is two floats (96 bytes in all, as much as the two `Importance`s it replaces).
+/// Four [`Importance`]s side by side, one per lane: the two children of one interior node in
+/// lanes 0 and 1 (slot 0), those of another in lanes 2 and 3 (slot 1). Unused lanes are
+/// zero and their values meaningless.
 #[derive(Clone, Copy, Debug, Default)]
-pub(super) struct Pair {
-    cx: [f32; 2],
-    cy: [f32; 2],
-    cz: [f32; 2],
-    half_diag2: [f32; 2],
-    wx: [f32; 2],
-    wy: [f32; 2],
-    wz: [f32; 2],
-    phi: [f32; 2],
-    cos_o: [f32; 2],
-    sin_o: [f32; 2],
-    cos_e: [f32; 2],
+#[repr(C, align(16))]
+pub(super) struct Quad {
+    cx: [f32; 4],
+    cy: [f32; 4],
+    cz: [f32; 4],
+    half_diag2: [f32; 4],
+    wx: [f32; 4],
+    wy: [f32; 4],
+    wz: [f32; 4],
+    phi: [f32; 4],
+    cos_o: [f32; 4],
+    sin_o: [f32; 4],
+    cos_e: [f32; 4],
     /// ANDed with cos θw: clears the sign bit for two-sided lights, keeps it otherwise
-    abs_mask: [f32; 2],
+    abs_mask: [f32; 4],
 }
 
 #[inline(always)]
-fn lanes(v: [f32; 2]) -> f32x4 {
-    f32x4::from_array([v[0], v[1], 0.0, 0.0])
+fn lanes(v: [f32; 4]) -> f32x4 {
+    f32x4::from_array(v)
 }
 
 #[inline(always)]
@@ -55,10 +60,10 @@ fn sin_from_cos(c: f32x4) -> f32x4 {
     (splat(1.0) - c * c).fast_max(splat(0.0)).sqrt()
 }
 
-impl Pair {
-    /// The pair of `a` (lane 0) and `b` (lane 1).
-    pub(super) fn new(a: &Importance, b: &Importance) -> Pair {
-        let two = |f: fn(&Importance) -> f32| [f(a), f(b)];
+impl Quad {
+    /// Puts the children `a` and `b` of one node in slot `slot` (0 or 1): lanes `2 slot` and
+    /// `2 slot + 1`.
+    pub(super) fn set(&mut self, slot: usize, a: &Importance, b: &Importance) {
         let mask = |i: &Importance| {
             f32::from_bits(if i.two_sided {
                 0x7fff_ffff
@@ -66,25 +71,29 @@ impl Pair {
                 0xffff_ffff
             })
         };
-        Pair {
-            cx: two(|i| i.centre.x),
-            cy: two(|i| i.centre.y),
-            cz: two(|i| i.centre.z),
-            half_diag2: two(|i| i.half_diag2),
-            wx: two(|i| i.w.x),
-            wy: two(|i| i.w.y),
-            wz: two(|i| i.w.z),
-            phi: two(|i| i.phi),
-            cos_o: two(|i| i.cos_theta_o),
-            sin_o: two(|i| i.sin_theta_o),
-            cos_e: two(|i| i.cos_theta_e),
-            abs_mask: [mask(a), mask(b)],
-        }
+        let (la, lb) = (2 * (slot & 1), 2 * (slot & 1) + 1);
+        let mut put = |field: fn(&mut Quad) -> &mut [f32; 4], f: fn(&Importance) -> f32| {
+            let v = field(self);
+            v[la] = f(a);
+            v[lb] = f(b);
+        };
+        put(|q| &mut q.cx, |i| i.centre.x);
+        put(|q| &mut q.cy, |i| i.centre.y);
+        put(|q| &mut q.cz, |i| i.centre.z);
+        put(|q| &mut q.half_diag2, |i| i.half_diag2);
+        put(|q| &mut q.wx, |i| i.w.x);
+        put(|q| &mut q.wy, |i| i.w.y);
+        put(|q| &mut q.wz, |i| i.w.z);
+        put(|q| &mut q.phi, |i| i.phi);
+        put(|q| &mut q.cos_o, |i| i.cos_theta_o);
+        put(|q| &mut q.sin_o, |i| i.sin_theta_o);
+        put(|q| &mut q.cos_e, |i| i.cos_theta_e);
+        put(|q| &mut q.abs_mask, mask);
     }
 
-    /// The two children's importance at `p` with normal `n`: ([`Importance::at`] of each).
+    /// The four lanes' importance at `p` with normal `n`: [`Importance::at`] of each.
     #[inline(always)]
-    pub(super) fn at(&self, p: Vec3, n: Vec3) -> (f32, f32) {
+    pub(super) fn at(&self, p: Vec3, n: Vec3) -> [f32; 4] {
         let (dx, dy, dz) = (
             splat(p.x) - lanes(self.cx),
             splat(p.y) - lanes(self.cy),
@@ -122,7 +131,6 @@ impl Pair {
         };
         let v = lanes(self.phi) * cos_p * cos_i / d2c;
         let v = v.is_finite().select(v.fast_max(splat(0.0)), splat(0.0));
-        let v = dark.select(splat(0.0), v).to_array();
-        (v[0], v[1])
+        dark.select(splat(0.0), v).to_array()
     }
 }

@@ -345,11 +345,15 @@ fn paired_importance_equals_the_scalar_one_bit_for_bit() {
         } else {
             uniform_sample_sphere(rng.uniform2())
         };
-        let (pa, pb) = Pair::new(&ia, &ib).at(p, n);
+        // Both slots, the pair swapped in the second: every lane is its own.
+        let mut q = Quad::default();
+        q.set(0, &ia, &ib);
+        q.set(1, &ib, &ia);
+        let v = q.at(p, n);
         let (sa, sb) = (ia.at(p, n), ib.at(p, n));
         assert!(
-            pa == sa && pb == sb,
-            "{a:?} {b:?} at {p:?} {n:?}: pair ({pa}, {pb}) scalar ({sa}, {sb})"
+            v == [sa, sb, sb, sa],
+            "{a:?} {b:?} at {p:?} {n:?}: quad {v:?} scalar ({sa}, {sb})"
         );
         zeros += usize::from(sa == 0.0);
     }
@@ -391,4 +395,41 @@ fn one_light_is_chosen_as_the_general_walk_chooses_it() {
             assert_eq!(a.to_bits(), b.to_bits());
         }
     }
+}
+
+#[test]
+fn small_trees_evaluated_at_once_walk_as_the_node_by_node_walk() {
+    // Trees of up to SMALL_QUADS quads evaluate every node's children before the walk; the
+    // walk that evaluates each node as it reaches it must choose the same lights with the
+    // same probabilities, bit for bit.
+    let (g, lights) = many_lights(17);
+    let bounded: Vec<Light> = lights
+        .into_iter()
+        .filter(|l| l.bounds(&g).is_some_and(|b| b.phi > 0.0))
+        .collect();
+    let mut rng = Rng::new(4);
+    let mut small_trees = 0;
+    for count in 2..=12 {
+        let bounds: Vec<Option<LightBounds>> =
+            bounded[..count].iter().map(|l| l.bounds(&g)).collect();
+        let tree = LightBvh::new(&bounds);
+        small_trees += usize::from(tree.quads.len() <= SMALL_QUADS);
+        for _ in 0..500 {
+            let p = vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 10.0 - vec3(5.0, 5.0, 1.0);
+            let n = if rng.uniform() < 0.2 {
+                Vec3::ZERO
+            } else {
+                uniform_sample_sphere(rng.uniform2())
+            };
+            let u = rng.uniform();
+            let by_node = tree.walk(u, 1.0, |k| tree.pair(k, p, n));
+            assert_eq!(tree.sample(p, n, u), by_node, "{count} lights at {p:?}");
+            for light in 0..count {
+                let (depth, turns) = tree.trail[light];
+                let by_node = tree.retrace(depth, turns, 1.0, |k| tree.pair(k, p, n));
+                assert_eq!(tree.pmf(p, n, light).to_bits(), by_node.to_bits());
+            }
+        }
+    }
+    assert!(small_trees >= 6, "{small_trees} small trees");
 }
