@@ -418,6 +418,14 @@ impl Quadric {
                 let a = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                 let b = 2.0 * (d[0] * o[0] + d[1] * o[1] + d[2] * o[2]);
                 let c = o[0] * o[0] + o[1] * o[1] + o[2] * o[2] - r * r;
+                if c > 0.0 && b >= 0.0 {
+                    // From outside, moving away (every photon leaving a sphere light, every
+                    // ray reflected off a sphere): `quadratic` would find two roots of
+                    // product c / a > 0 and sum −b / a ≤ 0 — with these very values, q ≤ 0
+                    // gives q / a ≤ 0 and c / q < 0 — which the test below rejects; its
+                    // root and divisions are skipped.
+                    return None;
+                }
                 let (t0, t1) = quadratic(a, b, c)?;
                 let full = z_min <= -radius && z_max >= radius && phi_max >= 2.0 * PI;
                 for t in [t0, t1] {
@@ -999,6 +1007,35 @@ mod tests {
 
     fn unit_sphere(t: Transform) -> Quadric {
         Quadric::new(QuadricKind::sphere(1.0, -1.0, 1.0, 360.0), t, false, NONE)
+    }
+
+    #[test]
+    fn rays_leaving_a_sphere_from_outside_never_hit_it_and_rays_coming_back_do() {
+        // The early rejection in `object_hit` (outside and moving away) against its
+        // converse: the same points, the direction reversed towards the sphere.
+        let t =
+            Transform::translate(vec3(0.3, -0.2, 4.0)) * Transform::scale(1.5, 1.5, 1.5).unwrap();
+        let s = unit_sphere(t);
+        let mut rng = crate::sampling::Rng::new(7);
+        let centre = vec3(0.3, -0.2, 4.0);
+        for _ in 0..2000 {
+            let n = crate::sampling::uniform_sample_sphere(rng.uniform2());
+            // On the surface (offset outward by a hair) or well away from it.
+            let dist = if rng.uniform() < 0.5 {
+                1.5 * 1.0001
+            } else {
+                1.5 + 3.0 * rng.uniform()
+            };
+            let o = centre + n * dist;
+            let mut d = crate::sampling::uniform_sample_sphere(rng.uniform2());
+            if d.dot(n) < 0.0 {
+                d = -d;
+            }
+            let away = Ray::new(o, d, f32::INFINITY);
+            assert_eq!(s.intersect_t(&away), None, "{o:?} {d:?}");
+            let back = Ray::new(o, -n, f32::INFINITY);
+            assert!(s.intersect_t(&back).is_some(), "{o:?}");
+        }
     }
 
     #[test]
