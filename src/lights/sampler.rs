@@ -20,9 +20,9 @@ use super::Light;
 use crate::accel::Geometry;
 use crate::geometry::{Bounds3, Vec3, PI};
 use crate::sampling::{Distribution1D, ONE_MINUS_EPSILON};
-use pair::Quad;
+use quad::Quad;
 
-mod pair;
+mod quad;
 
 /// What a light can deliver, for the light BVH: spatial bounds, a power-like weight and an
 /// emission cone.
