@@ -223,7 +223,8 @@ pub struct LightBvh {
     nodes: Vec<Node>,
     /// the two children's importance of every interior node, two nodes to a quad
     quads: Vec<Quad>,
-    /// interior nodes
+    /// the number of interior nodes: while building, the next one's pair number (which
+    /// quad and slot its children go to)
     pairs: usize,
     /// unbounded lights (infinite, distant), chosen beside the tree
     unbounded: Vec<u32>,
