@@ -416,10 +416,17 @@ impl bvh::AnyLeaf for OccludedLeaf<'_> {
             }
             return false;
         }
-        (first..first + count).any(|i| {
-            self.geometry
+        // A plain loop as well: the `any` closure was left out of line in some builds
+        // (5 % more instructions in killeroo-simple's shadow rays).
+        for i in first..first + count {
+            if self
+                .geometry
                 .occludes_prim(set, i, ray, sh, t_max, self.skip)
-        })
+            {
+                return true;
+            }
+        }
+        false
     }
 }
 

@@ -567,6 +567,50 @@ impl Lobe {
         }
     }
 
+    /// [`Self::f`] and [`Self::pdf`] together: Ashikhmin–Shirley's lobe finds the half vector
+    /// and its density D once for both, by the same operations in the same order, so the two
+    /// values are those of the separate calls bit for bit (tested). The other lobes evaluate
+    /// the two apart (for the microfacet reflection, the compiler already shares the half
+    /// vector when both are inlined: fusing it by hand took more instructions, not fewer).
+    #[inline]
+    pub fn f_pdf(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> (Rgb, f32) {
+        match *self {
+            Lobe::FresnelBlend { rd, rs, distrib } => {
+                let pow5 = |v: f32| (v * v) * (v * v) * v;
+                let ci = abs_cos_theta(wi);
+                let co = abs_cos_theta(wo);
+                let sum = wi + wo;
+                let wh = sum.normalize();
+                let d = distrib.d(wh);
+                let diffuse = rd
+                    * (Rgb::WHITE - rs)
+                    * (28.0 / (23.0 * std::f32::consts::PI)
+                        * (1.0 - pow5(1.0 - 0.5 * ci))
+                        * (1.0 - pow5(1.0 - 0.5 * co)));
+                let f = if sum.length_squared() == 0.0 {
+                    Rgb::BLACK
+                } else {
+                    let denom = 4.0 * wi.abs_dot(wh) * ci.max(co);
+                    if denom == 0.0 {
+                        diffuse
+                    } else {
+                        let schlick = rs + (Rgb::WHITE - rs) * pow5(1.0 - wi.dot(wh));
+                        diffuse + schlick * (d / denom)
+                    }
+                };
+                let pdf = if !same_hemisphere(wo, wi) || wh.length_squared() == 0.0 {
+                    0.0
+                } else {
+                    let lambda_o = distrib.lambda(wo);
+                    let spec = microfacet_pdf(wo, wh, d, lambda_o) / (4.0 * wo.dot(wh));
+                    0.5 * (abs_cos_theta(wi) * INV_PI + spec.abs())
+                };
+                (f, pdf)
+            }
+            _ => (self.f(wo, wi, mode), self.pdf(wo, wi)),
+        }
+    }
+
     /// Density of [`Self::sample`] for local directions.
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
         if let Some(m) = self.ext_model(TransportMode::Radiance) {
@@ -647,16 +691,21 @@ impl Lobe {
             Draw::Done(s) => return s,
             Draw::Pending { wi, wh } => (wi, wh),
         };
-        let pdf = match *self {
+        let (f, pdf) = match *self {
             Lobe::Lambertian { .. }
             | Lobe::OrenNayar { .. }
             | Lobe::SubsurfaceExit { .. }
-            | Lobe::LambertianTransmission { .. } => cosine_hemisphere_pdf(wi.z.abs()),
-            Lobe::MicrofacetReflection { distrib, .. } => distrib.pdf(wo, wh) / (4.0 * wo.dot(wh)),
-            _ => self.pdf(wo, wi),
+            | Lobe::LambertianTransmission { .. } => {
+                (self.f(wo, wi, mode), cosine_hemisphere_pdf(wi.z.abs()))
+            }
+            Lobe::MicrofacetReflection { distrib, .. } => (
+                self.f(wo, wi, mode),
+                distrib.pdf(wo, wh) / (4.0 * wo.dot(wh)),
+            ),
+            _ => self.f_pdf(wo, wi, mode),
         };
         LocalSample {
-            f: self.f(wo, wi, mode),
+            f,
             wi,
             pdf,
             flags: self.flags(),
@@ -834,6 +883,17 @@ fn specular_refract(
         ft *= (eta_i * eta_i) / (eta_t * eta_t);
     }
     Some((wi, ft / c))
+}
+
+/// [`microfacet::TrowbridgeReitz::pdf`] of `wh` from `wo` given its `d = D(wh)` and
+/// `lambda_o = Λ(wo)` (the same operations in the same order).
+#[inline(always)]
+fn microfacet_pdf(wo: Vec3, wh: Vec3, d: f32, lambda_o: f32) -> f32 {
+    let c = cos_theta(wo).abs();
+    if c == 0.0 {
+        return 0.0;
+    }
+    d * (1.0 / (1.0 + lambda_o)) * wo.abs_dot(wh) / c
 }
 
 /// The geometry a BSDF is evaluated in.
@@ -1098,9 +1158,12 @@ impl BsdfRef<'_> {
                 continue;
             }
             n += 1;
-            pdf += l.pdf(wo, wi);
             if side.admits(l) {
-                f += l.f(wo, wi, self.mode);
+                let (lf, lp) = l.f_pdf(wo, wi, self.mode);
+                pdf += lp;
+                f += lf;
+            } else {
+                pdf += l.pdf(wo, wi);
             }
         }
         (f, if n > 0 { pdf / n as f32 } else { 0.0 })

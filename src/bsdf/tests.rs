@@ -418,3 +418,38 @@ fn flags_and_matching_follow_their_definitions_for_every_kind() {
         }
     }
 }
+
+/// `Lobe::f_pdf` is `(Lobe::f, Lobe::pdf)` bit for bit for every lobe of every case, on
+/// random pairs of directions over the whole sphere (both hemispheres, grazing ones
+/// included) and on pairs that cancel (`wi = −wo`, whose half vector is undefined).
+#[test]
+fn f_pdf_is_f_and_pdf_bit_for_bit() {
+    let mut rng = Rng::new(41);
+    let same = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+    let rgb_same = |a: Rgb, b: Rgb| same(a.r, b.r) && same(a.g, b.g) && same(a.b, b.b);
+    let mut fresnel_blend_nonzero = 0;
+    for (name, lobes) in cases() {
+        for l in &lobes {
+            for k in 0..4000 {
+                let wo = crate::sampling::uniform_sample_sphere(rng.uniform2());
+                let wi = match k % 8 {
+                    0 => -wo,
+                    1 => vec3(wo.x, wo.y, 0.0).normalize(),
+                    _ => crate::sampling::uniform_sample_sphere(rng.uniform2()),
+                };
+                for mode in [TransportMode::Radiance, TransportMode::Importance] {
+                    let (f, pdf) = l.f_pdf(wo, wi, mode);
+                    let (f1, pdf1) = (l.f(wo, wi, mode), l.pdf(wo, wi));
+                    assert!(
+                        rgb_same(f, f1) && same(pdf, pdf1),
+                        "{name}: {wo:?} {wi:?}: {f:?} {pdf} against {f1:?} {pdf1}"
+                    );
+                    if matches!(l, Lobe::FresnelBlend { .. }) && pdf > 0.0 {
+                        fresnel_blend_nonzero += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(fresnel_blend_nonzero > 1000, "{fresnel_blend_nonzero}");
+}
