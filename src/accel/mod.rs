@@ -417,7 +417,7 @@ impl bvh::AnyLeaf for OccludedLeaf<'_> {
             return false;
         }
         // A plain loop as well: the `any` closure was left out of line in some builds
-        // (5 % more instructions in killeroo-simple's shadow rays).
+        // (6 % more instructions in killeroo-simple's shadow rays).
         for i in first..first + count {
             if self
                 .geometry
