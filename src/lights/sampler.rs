@@ -15,13 +15,18 @@
 //! [`LightSampler::pmf`] retraces one light's path from the root (each light keeps the
 //! left/right turns to its leaf), so multiple importance sampling gets the exact probability
 //! with which a BSDF-sampled hit on that light would have been chosen.
+//!
+//! At most 16 bounded lights get no tree: each one's own importance is evaluated and a light
+//! is chosen in proportion to it (`flat`), the distribution that the tree's walk approximates.
 
 use super::Light;
 use crate::accel::Geometry;
 use crate::geometry::{Bounds3, Vec3, PI};
 use crate::sampling::{Distribution1D, ONE_MINUS_EPSILON};
+use flat::{Flat, FLAT_MAX};
 use quad::Quad;
 
+mod flat;
 mod quad;
 
 /// What a light can deliver, for the light BVH: spatial bounds, a power-like weight and an
@@ -217,7 +222,8 @@ impl Node {
     }
 }
 
-/// A binary BVH over the scene's bounded lights (see the module documentation).
+/// A binary BVH over the scene's bounded lights, or for at most 16 of them their importance
+/// side by side (see the module documentation).
 #[derive(Clone, Debug)]
 pub struct LightBvh {
     nodes: Vec<Node>,
@@ -233,18 +239,18 @@ pub struct LightBvh {
     trail: Vec<(u32, u64)>,
     /// probability of choosing one given unbounded light
     p_unbounded: f32,
+    /// at most [`FLAT_MAX`] bounded lights: no tree, each chosen by its own importance
+    flat: Option<Flat>,
+    /// for every light: its lane in `flat` (`u32::MAX`: not in it)
+    lane: Vec<u32>,
 }
-
-/// Trees of at most this many quads (nine lights) have all their nodes' importance evaluated
-/// before the walk.
-const SMALL_QUADS: usize = 4;
 
 /// Deepest tree the 64-bit trails can describe; deeper subtrees become power-weighted
 /// chains of leaves (never reached with the binned builder on real scenes).
 const MAX_DEPTH: usize = 63;
 
 impl LightBvh {
-    /// Builds the tree over `bounds[i]` (None: the light is unbounded; a zero-power light is
+    /// Builds the tree (or the flat set) over `bounds[i]` (None: the light is unbounded; a zero-power light is
     /// left out and never chosen).
     pub fn new(bounds: &[Option<LightBounds>]) -> LightBvh {
         let mut unbounded = Vec::new();
@@ -263,11 +269,20 @@ impl LightBvh {
             trail: vec![(u32::MAX, 0); bounds.len()],
             p_unbounded: 0.0,
             unbounded,
+            flat: None,
+            lane: Vec::new(),
         };
-        if !items.is_empty() {
+        if items.len() > FLAT_MAX {
             bvh.build(&mut items, 0, 0);
+        } else if !items.is_empty() {
+            bvh.lane = vec![u32::MAX; bounds.len()];
+            for (k, &(light, _)) in items.iter().enumerate() {
+                bvh.lane[light as usize] = k as u32;
+            }
+            bvh.flat = Some(Flat::new(&items));
         }
-        let slots = bvh.unbounded.len() + usize::from(!bvh.nodes.is_empty());
+        let bounded = !bvh.nodes.is_empty() || bvh.flat.is_some();
+        let slots = bvh.unbounded.len() + usize::from(bounded);
         bvh.p_unbounded = if slots > 0 { 1.0 / slots as f32 } else { 0.0 };
         bvh
     }
@@ -326,16 +341,19 @@ impl LightBvh {
             }
             u = ((u - pu * nu as f32) / (1.0 - pu * nu as f32)).min(ONE_MINUS_EPSILON);
         }
+        let pmf = 1.0 - self.p_unbounded * nu as f32;
+        if let Some(f) = &self.flat {
+            let (v, total) = f.importance(p, n);
+            if !(total > 0.0 && total.is_finite()) {
+                return None;
+            }
+            let k = f.choose(&v, total, u);
+            return Some((f.light(k) as usize, pmf * (v[k] / total)));
+        }
         if self.nodes.is_empty() {
             return None;
         }
-        let pmf = 1.0 - self.p_unbounded * nu as f32;
-        if self.quads.len() <= SMALL_QUADS {
-            let v = self.all_pairs(p, n);
-            self.walk(u, pmf, |k| (v[2 * k], v[2 * k + 1]))
-        } else {
-            self.walk(u, pmf, |k| self.pair(k, p, n))
-        }
+        self.walk(u, pmf, |k| self.pair(k, p, n))
     }
 
     /// The walk of [`Self::sample`] from the root with what is left of `u` and of the
@@ -380,20 +398,18 @@ impl LightBvh {
         (v[s], v[s + 1])
     }
 
-    /// Every interior node's children's importance at `p`, `n` (a tree of at most
-    /// [`SMALL_QUADS`] quads): child `j` of node `k` at `2 k + j`. The quads are independent,
-    /// so their evaluations overlap, where a walk evaluates one node's after the other's.
-    #[inline(always)]
-    fn all_pairs(&self, p: Vec3, n: Vec3) -> [f32; 4 * SMALL_QUADS] {
-        let mut v = [0.0f32; 4 * SMALL_QUADS];
-        for (q, out) in self.quads.iter().zip(v.chunks_exact_mut(4)) {
-            out.copy_from_slice(&q.at(p, n));
-        }
-        v
-    }
-
     /// The probability that [`Self::sample`] at (`p`, `n`) chooses `light`.
     pub fn pmf(&self, p: Vec3, n: Vec3, light: usize) -> f32 {
+        if let Some(f) = &self.flat {
+            if let Some(&k) = self.lane.get(light).filter(|&&k| k != u32::MAX) {
+                let pmf = 1.0 - self.p_unbounded * self.unbounded.len() as f32;
+                let (v, total) = f.importance(p, n);
+                if !(total > 0.0 && total.is_finite()) {
+                    return 0.0;
+                }
+                return pmf * (v[k as usize] / total);
+            }
+        }
         let Some(&(depth, turns)) = self.trail.get(light) else {
             return 0.0;
         };
@@ -405,12 +421,7 @@ impl LightBvh {
             };
         }
         let pmf = 1.0 - self.p_unbounded * self.unbounded.len() as f32;
-        if self.quads.len() <= SMALL_QUADS {
-            let v = self.all_pairs(p, n);
-            self.retrace(depth, turns, pmf, |k| (v[2 * k], v[2 * k + 1]))
-        } else {
-            self.retrace(depth, turns, pmf, |k| self.pair(k, p, n))
-        }
+        self.retrace(depth, turns, pmf, |k| self.pair(k, p, n))
     }
 
     /// The walk of [`Self::pmf`]: the `depth` turns of `turns` from the root.
@@ -445,7 +456,7 @@ impl LightBvh {
 
     /// Number of lights in the tree.
     pub fn bounded_lights(&self) -> usize {
-        self.nodes.iter().filter(|n| n.leaf()).count()
+        self.flat.as_ref().map_or(0, Flat::len) + self.nodes.iter().filter(|n| n.leaf()).count()
     }
 }
 
@@ -548,6 +559,9 @@ fn partition<T>(items: &mut [T], pred: impl Fn(&T) -> bool) -> usize {
 pub const BVH_WEIGHT: f32 = 0.8;
 
 /// How direct lighting chooses the light it samples.
+// One per render: the tree variant's size costs nothing, and keeping its small-set lanes
+// inline saves a pointer chase per choice.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum LightSampler {
     /// a fixed distribution (uniform or by power)

@@ -173,6 +173,20 @@ fn chosen_lights_follow_the_pmf() {
     for s in [tree_only(&lights, &g), LightSampler::bvh(&lights, &g)] {
         chosen_lights_follow(&s, &lights);
     }
+    // A set small enough to have no tree, with the distant light beside it.
+    let few: Vec<Light> = lights[..10]
+        .iter()
+        .chain(lights.iter().filter(|l| l.bounds(&g).is_none()))
+        .cloned()
+        .collect();
+    assert_eq!(few.len(), 11);
+    for s in [tree_only(&few, &g), LightSampler::bvh(&few, &g)] {
+        let LightSampler::Bvh { tree, .. } = &s else {
+            unreachable!()
+        };
+        assert!(tree.flat.is_some());
+        chosen_lights_follow(&s, &few);
+    }
 }
 
 fn chosen_lights_follow(s: &LightSampler, lights: &[Light]) {
@@ -398,38 +412,56 @@ fn one_light_is_chosen_as_the_general_walk_chooses_it() {
 }
 
 #[test]
-fn small_trees_evaluated_at_once_walk_as_the_node_by_node_walk() {
-    // Trees of up to SMALL_QUADS quads evaluate every node's children before the walk; the
-    // walk that evaluates each node as it reaches it must choose the same lights with the
-    // same probabilities, bit for bit.
+fn few_lights_are_chosen_by_their_own_importance() {
+    // Up to FLAT_MAX bounded lights have no tree: each light's pmf is its own importance over
+    // the sum of all of them (added in order), bit for bit, and a sample returns that pmf;
+    // one light more builds the tree.
     let (g, lights) = many_lights(17);
     let bounded: Vec<Light> = lights
         .into_iter()
         .filter(|l| l.bounds(&g).is_some_and(|b| b.phi > 0.0))
         .collect();
     let mut rng = Rng::new(4);
-    let mut small_trees = 0;
-    for count in 2..=12 {
+    for count in 1..=FLAT_MAX + 1 {
         let bounds: Vec<Option<LightBounds>> =
             bounded[..count].iter().map(|l| l.bounds(&g)).collect();
-        let tree = LightBvh::new(&bounds);
-        small_trees += usize::from(tree.quads.len() <= SMALL_QUADS);
-        for _ in 0..500 {
+        let set = LightBvh::new(&bounds);
+        assert_eq!(set.flat.is_some(), count <= FLAT_MAX, "{count} lights");
+        assert_eq!(set.nodes.is_empty(), count <= FLAT_MAX, "{count} lights");
+        assert_eq!(set.bounded_lights(), count);
+        if count > FLAT_MAX {
+            continue;
+        }
+        for _ in 0..300 {
             let p = vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 10.0 - vec3(5.0, 5.0, 1.0);
             let n = if rng.uniform() < 0.2 {
                 Vec3::ZERO
             } else {
                 uniform_sample_sphere(rng.uniform2())
             };
-            let u = rng.uniform();
-            let by_node = tree.walk(u, 1.0, |k| tree.pair(k, p, n));
-            assert_eq!(tree.sample(p, n, u), by_node, "{count} lights at {p:?}");
-            for light in 0..count {
-                let (depth, turns) = tree.trail[light];
-                let by_node = tree.retrace(depth, turns, 1.0, |k| tree.pair(k, p, n));
-                assert_eq!(tree.pmf(p, n, light).to_bits(), by_node.to_bits());
+            let imp: Vec<f32> = bounds.iter().map(|b| b.unwrap().importance(p, n)).collect();
+            let total = imp.iter().fold(0.0f32, |acc, &x| acc + x);
+            let mut sum = 0.0f64;
+            for (light, &i) in imp.iter().enumerate() {
+                let want = if total > 0.0 { i / total } else { 0.0 };
+                let got = set.pmf(p, n, light);
+                assert!(
+                    got == want && (want == 0.0 || got.to_bits() == want.to_bits()),
+                    "{count} lights at {p:?}: pmf {got}, importance share {want}"
+                );
+                sum += f64::from(got);
+            }
+            assert!(
+                total == 0.0 || (sum - 1.0).abs() < 1e-5,
+                "pmf sums to {sum}"
+            );
+            match set.sample(p, n, rng.uniform()) {
+                Some((light, pmf)) => {
+                    assert!(imp[light] > 0.0, "a light without importance chosen");
+                    assert_eq!(pmf.to_bits(), set.pmf(p, n, light).to_bits());
+                }
+                None => assert_eq!(total, 0.0, "nothing chosen where lights can reach"),
             }
         }
     }
-    assert!(small_trees >= 6, "{small_trees} small trees");
 }
