@@ -66,9 +66,14 @@ fn stats_iterations(p: &Path) -> (u64, bool) {
 }
 
 /// Resumes `checkpoint` with a short time limit until the render is complete; returns the
-/// number of segments. Threads alternate between 1 and 2.
-fn resume_until_done(dir: &TempDir, checkpoint: &str, limit: &str) -> usize {
+/// number of segments. Threads alternate between 1 and 2. A segment that completes no
+/// iteration (a loaded machine: every test of the suite runs beside others) doubles the
+/// limit for the next, so the loop ends however slow the host is, and the stops still fall
+/// inside iterations.
+fn resume_until_done(dir: &TempDir, checkpoint: &str, limit: f64) -> usize {
     let stats = dir.arg("seg.json");
+    let mut limit = limit;
+    let mut done = 0;
     for segment in 1..40 {
         let threads = if segment % 2 == 0 { "1" } else { "2" };
         let o = run(&[
@@ -76,16 +81,21 @@ fn resume_until_done(dir: &TempDir, checkpoint: &str, limit: &str) -> usize {
             "--resume",
             checkpoint,
             "--time-limit",
-            limit,
+            &format!("{limit}"),
             "--nthreads",
             threads,
             "--stats",
             &stats,
         ]);
         ok(&o);
-        if !stats_iterations(Path::new(&stats)).1 {
+        let (iterations, stopped) = stats_iterations(Path::new(&stats));
+        if !stopped {
             return segment;
         }
+        if iterations <= done {
+            limit *= 2.0;
+        }
+        done = done.max(iterations);
     }
     panic!("the render never completed");
 }
@@ -125,7 +135,7 @@ fn a_resumed_render_equals_one_run_straight_through() {
         // Not one iteration may have completed: then there is no image yet, only the state.
         assert!(matches!(o.status.code(), Some(0 | 1)), "{o:?}");
         assert!(Path::new(&ck).exists());
-        let segments = resume_until_done(&dir, &ck, "0.3");
+        let segments = resume_until_done(&dir, &ck, 0.3);
         assert!(
             segments >= 2,
             "{schedule}: the stops did not interrupt the render"
