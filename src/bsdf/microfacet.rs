@@ -99,11 +99,16 @@ impl TrowbridgeReitz {
 
     /// Density of [`Self::sample_wh`]: D_ωo(ωh) = G1(ωo) |ωo·ωh| D(ωh) / |cos θo|.
     pub fn pdf(&self, wo: Vec3, wh: Vec3) -> f32 {
+        self.pdf_of_d(wo, wh, self.d(wh))
+    }
+
+    /// [`Self::pdf`] given `d = D(wh)` (for a caller that has it already): the same value.
+    pub fn pdf_of_d(&self, wo: Vec3, wh: Vec3, d: f32) -> f32 {
         let c = cos_theta(wo).abs();
         if c == 0.0 {
             return 0.0;
         }
-        self.d(wh) * self.g1(wo) * wo.abs_dot(wh) / c
+        d * self.g1(wo) * wo.abs_dot(wh) / c
     }
 }
 

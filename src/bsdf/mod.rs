@@ -504,25 +504,8 @@ impl Lobe {
                 r * f * (distrib.d(wh) * distrib.g(wo, wi) / (4.0 * cos_i * cos_o))
             }
             Lobe::FresnelBlend { rd, rs, distrib } => {
-                let pow5 = |v: f32| (v * v) * (v * v) * v;
-                let ci = abs_cos_theta(wi);
-                let co = abs_cos_theta(wo);
-                let diffuse = rd
-                    * (Rgb::WHITE - rs)
-                    * (28.0 / (23.0 * std::f32::consts::PI)
-                        * (1.0 - pow5(1.0 - 0.5 * ci))
-                        * (1.0 - pow5(1.0 - 0.5 * co)));
-                let wh = wi + wo;
-                if wh.length_squared() == 0.0 {
-                    return Rgb::BLACK;
-                }
-                let wh = wh.normalize();
-                let denom = 4.0 * wi.abs_dot(wh) * ci.max(co);
-                if denom == 0.0 {
-                    return diffuse;
-                }
-                let schlick = rs + (Rgb::WHITE - rs) * pow5(1.0 - wi.dot(wh));
-                diffuse + schlick * (distrib.d(wh) / denom)
+                let wh = (wi + wo).normalize();
+                fresnel_blend_f(rd, rs, wo, wi, wh, || distrib.d(wh))
             }
             Lobe::MicrofacetTransmission {
                 t,
@@ -576,35 +559,10 @@ impl Lobe {
     pub fn f_pdf(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> (Rgb, f32) {
         match *self {
             Lobe::FresnelBlend { rd, rs, distrib } => {
-                let pow5 = |v: f32| (v * v) * (v * v) * v;
-                let ci = abs_cos_theta(wi);
-                let co = abs_cos_theta(wo);
-                let sum = wi + wo;
-                let wh = sum.normalize();
+                let wh = (wi + wo).normalize();
                 let d = distrib.d(wh);
-                let diffuse = rd
-                    * (Rgb::WHITE - rs)
-                    * (28.0 / (23.0 * std::f32::consts::PI)
-                        * (1.0 - pow5(1.0 - 0.5 * ci))
-                        * (1.0 - pow5(1.0 - 0.5 * co)));
-                let f = if sum.length_squared() == 0.0 {
-                    Rgb::BLACK
-                } else {
-                    let denom = 4.0 * wi.abs_dot(wh) * ci.max(co);
-                    if denom == 0.0 {
-                        diffuse
-                    } else {
-                        let schlick = rs + (Rgb::WHITE - rs) * pow5(1.0 - wi.dot(wh));
-                        diffuse + schlick * (d / denom)
-                    }
-                };
-                let pdf = if !same_hemisphere(wo, wi) || wh.length_squared() == 0.0 {
-                    0.0
-                } else {
-                    let lambda_o = distrib.lambda(wo);
-                    let spec = microfacet_pdf(wo, wh, d, lambda_o) / (4.0 * wo.dot(wh));
-                    0.5 * (abs_cos_theta(wi) * INV_PI + spec.abs())
-                };
+                let f = fresnel_blend_f(rd, rs, wo, wi, wh, || d);
+                let pdf = fresnel_blend_pdf(wo, wi, wh, || distrib.pdf_of_d(wo, wh, d));
                 (f, pdf)
             }
             _ => (self.f(wo, wi, mode), self.pdf(wo, wi)),
@@ -636,15 +594,8 @@ impl Lobe {
             | Lobe::SpecularTransmission { .. }
             | Lobe::FresnelSpecular { .. } => 0.0,
             Lobe::FresnelBlend { distrib, .. } => {
-                if !same_hemisphere(wo, wi) {
-                    return 0.0;
-                }
                 let wh = (wo + wi).normalize();
-                if wh.length_squared() == 0.0 {
-                    return 0.0;
-                }
-                let spec = distrib.pdf(wo, wh) / (4.0 * wo.dot(wh));
-                0.5 * (abs_cos_theta(wi) * INV_PI + spec.abs())
+                fresnel_blend_pdf(wo, wi, wh, || distrib.pdf(wo, wh))
             }
             Lobe::MicrofacetReflection { distrib, .. } => {
                 if !same_hemisphere(wo, wi) {
@@ -885,15 +836,40 @@ fn specular_refract(
     Some((wi, ft / c))
 }
 
-/// [`microfacet::TrowbridgeReitz::pdf`] of `wh` from `wo` given its `d = D(wh)` and
-/// `lambda_o = Λ(wo)` (the same operations in the same order).
+/// Ashikhmin–Shirley's value for `wo`, `wi` with half vector `wh = (wi + wo).normalize()`
+/// (zero where they cancel), with `d()` the microfacet density of `wh` (called only where
+/// the glossy term is needed): [`Lobe::f`] and [`Lobe::f_pdf`] share it.
 #[inline(always)]
-fn microfacet_pdf(wo: Vec3, wh: Vec3, d: f32, lambda_o: f32) -> f32 {
-    let c = cos_theta(wo).abs();
-    if c == 0.0 {
+fn fresnel_blend_f(rd: Rgb, rs: Rgb, wo: Vec3, wi: Vec3, wh: Vec3, d: impl FnOnce() -> f32) -> Rgb {
+    let pow5 = |v: f32| (v * v) * (v * v) * v;
+    let ci = abs_cos_theta(wi);
+    let co = abs_cos_theta(wo);
+    let diffuse = rd
+        * (Rgb::WHITE - rs)
+        * (28.0 / (23.0 * std::f32::consts::PI)
+            * (1.0 - pow5(1.0 - 0.5 * ci))
+            * (1.0 - pow5(1.0 - 0.5 * co)));
+    if wh.length_squared() == 0.0 {
+        return Rgb::BLACK;
+    }
+    let denom = 4.0 * wi.abs_dot(wh) * ci.max(co);
+    if denom == 0.0 {
+        return diffuse;
+    }
+    let schlick = rs + (Rgb::WHITE - rs) * pow5(1.0 - wi.dot(wh));
+    diffuse + schlick * (d() / denom)
+}
+
+/// Ashikhmin–Shirley's sampling density for `wo`, `wi` with half vector `wh` (as for
+/// [`fresnel_blend_f`]), with `spec_pdf()` the microfacet density of `wh` seen from `wo`
+/// (called only where it is needed): [`Lobe::pdf`] and [`Lobe::f_pdf`] share it.
+#[inline(always)]
+fn fresnel_blend_pdf(wo: Vec3, wi: Vec3, wh: Vec3, spec_pdf: impl FnOnce() -> f32) -> f32 {
+    if !same_hemisphere(wo, wi) || wh.length_squared() == 0.0 {
         return 0.0;
     }
-    d * (1.0 / (1.0 + lambda_o)) * wo.abs_dot(wh) / c
+    let spec = spec_pdf() / (4.0 * wo.dot(wh));
+    0.5 * (abs_cos_theta(wi) * INV_PI + spec.abs())
 }
 
 /// The geometry a BSDF is evaluated in.

@@ -341,10 +341,10 @@ impl LightBvh {
             }
             u = ((u - pu * nu as f32) / (1.0 - pu * nu as f32)).min(ONE_MINUS_EPSILON);
         }
-        let pmf = 1.0 - self.p_unbounded * nu as f32;
+        let pmf = self.p_bounded();
         if let Some(f) = &self.flat {
             let (v, total) = f.importance(p, n);
-            if !(total > 0.0 && total.is_finite()) {
+            if !Flat::chooses_with(total) {
                 return None;
             }
             let k = f.choose(&v, total, u);
@@ -402,12 +402,11 @@ impl LightBvh {
     pub fn pmf(&self, p: Vec3, n: Vec3, light: usize) -> f32 {
         if let Some(f) = &self.flat {
             if let Some(&k) = self.lane.get(light).filter(|&&k| k != u32::MAX) {
-                let pmf = 1.0 - self.p_unbounded * self.unbounded.len() as f32;
                 let (v, total) = f.importance(p, n);
-                if !(total > 0.0 && total.is_finite()) {
+                if !Flat::chooses_with(total) {
                     return 0.0;
                 }
-                return pmf * (v[k as usize] / total);
+                return self.p_bounded() * (v[k as usize] / total);
             }
         }
         let Some(&(depth, turns)) = self.trail.get(light) else {
@@ -420,8 +419,12 @@ impl LightBvh {
                 0.0
             };
         }
-        let pmf = 1.0 - self.p_unbounded * self.unbounded.len() as f32;
-        self.retrace(depth, turns, pmf, |k| self.pair(k, p, n))
+        self.retrace(depth, turns, self.p_bounded(), |k| self.pair(k, p, n))
+    }
+
+    /// The probability of choosing among the bounded lights (the tree or the flat set).
+    fn p_bounded(&self) -> f32 {
+        1.0 - self.p_unbounded * self.unbounded.len() as f32
     }
 
     /// The walk of [`Self::pmf`]: the `depth` turns of `turns` from the root.

@@ -68,6 +68,12 @@ impl Flat {
         (v, total)
     }
 
+    /// Whether the sum of [`Self::importance`] lets a light be chosen (positive and finite).
+    #[inline(always)]
+    pub(super) fn chooses_with(total: f32) -> bool {
+        total > 0.0 && total.is_finite()
+    }
+
     /// The lane that `u` chooses in proportion to `v` (whose sum is `total > 0`): the first
     /// whose running sum exceeds `u · total`, else (rounding) the last with importance.
     #[inline(always)]
