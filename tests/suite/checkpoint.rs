@@ -69,7 +69,8 @@ fn stats_iterations(p: &Path) -> (u64, bool) {
 /// number of segments. Threads alternate between 1 and 2. A segment that completes no
 /// iteration (a loaded machine: every test of the suite runs beside others) doubles the
 /// limit for the next, so the loop ends however slow the host is, and the stops still fall
-/// inside iterations.
+/// inside iterations (a segment that finds no iteration done before it and completes none
+/// exits with an error, as the first run may).
 fn resume_until_done(dir: &TempDir, checkpoint: &str, limit: f64) -> usize {
     let stats = dir.arg("seg.json");
     let mut limit = limit;
@@ -87,6 +88,14 @@ fn resume_until_done(dir: &TempDir, checkpoint: &str, limit: f64) -> usize {
             "--stats",
             &stats,
         ]);
+        if o.status.code() == Some(1)
+            && String::from_utf8_lossy(&o.stderr).contains("before the first iteration completed")
+        {
+            // No iteration yet, in the first run nor in this segment: no image and no
+            // statistics, only the checkpoint's state (the CLI's exit code 1).
+            limit *= 2.0;
+            continue;
+        }
         ok(&o);
         let (iterations, stopped) = stats_iterations(Path::new(&stats));
         if !stopped {
