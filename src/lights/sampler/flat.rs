@@ -10,6 +10,7 @@
 use super::quad::Quad;
 use super::{Importance, LightBounds};
 use crate::geometry::Vec3;
+use wide::f32x4;
 
 /// Most lights a [`Flat`] set holds: four quads.
 pub(super) const FLAT_MAX: usize = 16;
@@ -18,6 +19,7 @@ pub(super) const FLAT_MAX: usize = 16;
 /// `k`, in lane `k % 4` of quad `k / 4`).
 #[derive(Clone, Debug)]
 pub(super) struct Flat {
+    /// the lanes past the set's lights have no power (their importance is zero)
     quads: Vec<Quad>,
     /// the light of every lane in use
     lights: Vec<u32>,
@@ -30,8 +32,11 @@ impl Flat {
         let mut quads = vec![Quad::default(); items.len().div_ceil(4)];
         for (pair, two) in items.chunks(2).enumerate() {
             let a = Importance::new(&two[0].1);
-            // An odd last light shares its slot with a copy of itself in a lane not in use.
-            let b = two.get(1).map_or(a, |(_, lb)| Importance::new(lb));
+            // An odd last light shares its slot with a copy of itself without power: that
+            // lane's importance is exactly zero, as is that of the default quad's lanes.
+            let b = two
+                .get(1)
+                .map_or(Importance { phi: 0.0, ..a }, |(_, lb)| Importance::new(lb));
             quads[pair / 2].set(pair % 2, &a, &b);
         }
         Flat {
@@ -51,21 +56,21 @@ impl Flat {
     }
 
     /// Every lane's importance at `p` with normal `n` (zero past [`Self::len`]) and their
-    /// sum, added in lane order.
+    /// sum: the quads added lane by lane, then the four lanes as (0 + 1) + (2 + 3) — a chain
+    /// of `quads + 1` additions instead of one per lane ([`Self::choose`] adds in lane order,
+    /// and where its running sum ends a rounding short of this one it takes the last lane
+    /// with importance).
     #[inline(always)]
     pub(super) fn importance(&self, p: Vec3, n: Vec3) -> ([f32; FLAT_MAX], f32) {
         let mut v = [0.0f32; FLAT_MAX];
+        let mut acc = f32x4::splat(0.0);
         for (q, out) in self.quads.iter().zip(v.chunks_exact_mut(4)) {
-            out.copy_from_slice(&q.at(p, n));
+            let x = q.lanes_at(p, n);
+            acc += x;
+            out.copy_from_slice(&x.to_array());
         }
-        let mut total = 0.0;
-        for (k, x) in v.iter_mut().enumerate() {
-            if k >= self.lights.len() {
-                *x = 0.0;
-            }
-            total += *x;
-        }
-        (v, total)
+        let a = acc.to_array();
+        (v, (a[0] + a[1]) + (a[2] + a[3]))
     }
 
     /// Whether the sum of [`Self::importance`] lets a light be chosen (positive and finite).

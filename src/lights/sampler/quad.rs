@@ -94,6 +94,12 @@ impl Quad {
     /// The four lanes' importance at `p` with normal `n`: [`Importance::at`] of each.
     #[inline(always)]
     pub(super) fn at(&self, p: Vec3, n: Vec3) -> [f32; 4] {
+        self.lanes_at(p, n).to_array()
+    }
+
+    /// [`Self::at`] as a vector.
+    #[inline(always)]
+    pub(super) fn lanes_at(&self, p: Vec3, n: Vec3) -> f32x4 {
         let (dx, dy, dz) = (
             splat(p.x) - lanes(self.cx),
             splat(p.y) - lanes(self.cy),
@@ -131,6 +137,6 @@ impl Quad {
         };
         let v = lanes(self.phi) * cos_p * cos_i / d2c;
         let v = v.is_finite().select(v.fast_max(splat(0.0)), splat(0.0));
-        dark.select(splat(0.0), v).to_array()
+        dark.select(splat(0.0), v)
     }
 }

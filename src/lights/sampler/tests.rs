@@ -414,8 +414,8 @@ fn one_light_is_chosen_as_the_general_walk_chooses_it() {
 #[test]
 fn few_lights_are_chosen_by_their_own_importance() {
     // Up to FLAT_MAX bounded lights have no tree: each light's pmf is its own importance over
-    // the sum of all of them (added in order), bit for bit, and a sample returns that pmf;
-    // one light more builds the tree.
+    // the sum of all of them (added as the set adds them), bit for bit, and a sample returns
+    // that pmf; one light more builds the tree.
     let (g, lights) = many_lights(17);
     let bounded: Vec<Light> = lights
         .into_iter()
@@ -440,7 +440,13 @@ fn few_lights_are_chosen_by_their_own_importance() {
                 uniform_sample_sphere(rng.uniform2())
             };
             let imp: Vec<f32> = bounds.iter().map(|b| b.unwrap().importance(p, n)).collect();
-            let total = imp.iter().fold(0.0f32, |acc, &x| acc + x);
+            // Summed as the flat set sums: lane by lane over the quads, then the four lanes
+            // pairwise.
+            let mut lane = [0.0f32; 4];
+            for (k, &x) in imp.iter().enumerate() {
+                lane[k % 4] += x;
+            }
+            let total = (lane[0] + lane[1]) + (lane[2] + lane[3]);
             let mut sum = 0.0f64;
             for (light, &i) in imp.iter().enumerate() {
                 let want = if total > 0.0 { i / total } else { 0.0 };
