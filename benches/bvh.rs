@@ -3,10 +3,11 @@
 //! `../shared/corpus` is present) and on a bumpy sphere of one million triangles; before them,
 //! the coherent camera and shadow rays of the killeroo scene.
 //!
-//! `cargo bench --bench bvh` (set CAUSTICA_BENCH_RAYS to change the ray count and
-//! CAUSTICA_BENCH_ONLY to a part of a case's name to run only that case); with
-//! `--features embree` (needs Debian's `libembree-dev`) the same rays also go through Embree 3,
-//! one ray at a time on one thread, and the ratios of the rates are printed.
+//! `cargo bench --bench bvh` (set CAUSTICA_BENCH_RAYS to change the ray count,
+//! CAUSTICA_BENCH_ROUNDS the number of interleaved rounds (5) and CAUSTICA_BENCH_ONLY to a
+//! part of a case's name to run only that case); with `--features embree` (needs Debian's
+//! `libembree-dev`) the same rays also go through Embree 3, one ray at a time on one thread,
+//! in the same rounds, and the median of the rounds' ratios of the rates is printed.
 
 use caustica::accel::{Geometry, PrimInfo, ShapeRef, Width};
 use caustica::geometry::{vec3, Ray, Vec3};
@@ -176,6 +177,28 @@ fn build(mesh: &TriangleMesh, width: Width) -> (Geometry, std::time::Duration) {
     (geo, t.elapsed())
 }
 
+/// The median of `v` (not empty).
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// The rounds of every case (CAUSTICA_BENCH_ROUNDS, default 5): each round measures every
+/// width and Embree once, one after the other, so that a burst of load from elsewhere on
+/// the host falls on one round of all of them, not on one of them.
+fn rounds() -> usize {
+    std::env::var("CAUSTICA_BENCH_ROUNDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(5)
+        .max(1)
+}
+
 fn bench_mesh(name: &str, mesh: TriangleMesh, n_rays: usize) {
     let n_tris = mesh.len();
     // Every width this processor traverses, the widest (the renderer's choice) last.
@@ -188,60 +211,98 @@ fn bench_mesh(name: &str, mesh: TriangleMesh, n_rays: usize) {
         (Ok("8"), _) => &[Width::Eight],
         _ => &[Width::Four, Width::Eight],
     };
-    let mut best = (0.0, 0.0, 0, 0);
+    let geos: Vec<(Geometry, std::time::Duration)> =
+        widths.iter().map(|&w| build(&mesh, w)).collect();
+    println!(
+        "{name}: {n_tris} triangles, {} BVH nodes",
+        geos[0].0.stats().nodes
+    );
     // The same rays for every width (and Embree): the box is that of the triangles.
-    let mut ray_sets = None;
-    for &width in widths {
-        let (geo, build) = build(&mesh, width);
-        let (rays, shadow) =
-            &*ray_sets.get_or_insert_with(|| incoherent_rays(geo.bounds(), n_rays));
+    let (rays, shadow) = incoherent_rays(geos[0].0.bounds(), n_rays);
+    #[cfg(feature = "embree")]
+    let (embree, ebuild) = {
+        let (ep, ei): (Vec<[f32; 3]>, Vec<u32>) = (
+            mesh.p.iter().map(|v| [v.x, v.y, v.z]).collect(),
+            mesh.indices.clone(),
+        );
+        let t = Instant::now();
+        let e = embree::Scene::new(&ep, &ei, rayon::current_num_threads());
+        (e, t.elapsed())
+    };
+    // Per round: (closest, shadow) rates of every width, then Embree's.
+    let mut ours = vec![Vec::new(); widths.len()];
+    let mut counts = vec![(0, 0); widths.len()];
+    #[cfg(feature = "embree")]
+    let mut theirs = Vec::new();
+    #[cfg(feature = "embree")]
+    let mut embree_counts = (0, 0);
+    for _ in 0..rounds() {
         // One thread: the figure of merit of the intersection code itself.
-        let (closest, hits) = rate(rays, |r| geo.intersect(r).is_some());
-        let (any, occl) = rate(shadow, |r| geo.occluded(r));
-        if width == widths[0] {
-            println!(
-                "{name}: {n_tris} triangles, {} BVH nodes",
-                geo.stats().nodes
-            );
+        for (k, (geo, _)) in geos.iter().enumerate() {
+            let (closest, hits) = rate(&rays, |r| geo.intersect(r).is_some());
+            let (any, occl) = rate(&shadow, |r| geo.occluded(r));
+            ours[k].push((closest, any));
+            counts[k] = (hits, occl);
         }
+        #[cfg(feature = "embree")]
+        {
+            let (closest, hits) = rate(&rays, |r| embree.intersect(r).is_some());
+            let (any, occl) = rate(&shadow, |r| embree.occluded(r));
+            theirs.push((closest, any));
+            embree_counts = (hits, occl);
+        }
+    }
+    let medians = |v: &[(f64, f64)]| {
+        (
+            median(v.iter().map(|x| x.0).collect()),
+            median(v.iter().map(|x| x.1).collect()),
+        )
+    };
+    for (k, &width) in widths.iter().enumerate() {
+        let (closest, any) = medians(&ours[k]);
+        let (hits, occl) = counts[k];
         let lanes = if width == Width::Eight { 8 } else { 4 };
         println!(
-            "  caustica {lanes}-wide build {:8.1} ms ({} threads); closest hit {closest:6.2} Mrays/s, shadow {any:6.2} Mrays/s (1 thread; {:.0}% hit, {:.0}% occluded)",
-            build.as_secs_f64() * 1e3,
+            "  caustica {lanes}-wide build {:8.1} ms ({} threads); closest hit {closest:6.2} Mrays/s, shadow {any:6.2} Mrays/s (1 thread, median of {} rounds; {:.0}% hit, {:.0}% occluded)",
+            geos[k].1.as_secs_f64() * 1e3,
             rayon::current_num_threads(),
+            ours[k].len(),
             100.0 * hits as f64 / n_rays as f64,
             100.0 * occl as f64 / n_rays as f64
         );
-        best = (closest, any, hits, occl);
     }
     if Width::best() == Width::Eight {
         println!("  (the renderer traverses 8-wide nodes here)");
     }
     #[cfg(feature = "embree")]
     {
-        let (closest, any, hits, occl) = best;
-        let (ep, ei): (Vec<[f32; 3]>, Vec<u32>) = (
-            mesh.p.iter().map(|v| [v.x, v.y, v.z]).collect(),
-            mesh.indices.clone(),
-        );
-        let (rays, shadow) = ray_sets.expect("built for at least one width");
-        let t = Instant::now();
-        let e = embree::Scene::new(&ep, &ei, rayon::current_num_threads());
-        let ebuild = t.elapsed();
-        let (eclosest, ehits) = rate(&rays, |r| e.intersect(r).is_some());
-        let (eany, eoccl) = rate(&shadow, |r| e.occluded(r));
+        let (eclosest, eany) = medians(&theirs);
+        let (ehits, eoccl) = embree_counts;
+        let (hits, occl) = counts[widths.len() - 1];
         println!(
             "  embree   build {:8.1} ms; closest hit {eclosest:6.2} Mrays/s, shadow {eany:6.2} Mrays/s ({ehits} / {hits} hits, {eoccl} / {occl} occluded)",
             ebuild.as_secs_f64() * 1e3
         );
+        // The ratio of each round (the two measured seconds apart), then their median and
+        // range: the renderer's width against Embree.
+        let last = &ours[widths.len() - 1];
+        let ratio = |f: fn(&(f64, f64)) -> f64| -> Vec<f64> {
+            last.iter().zip(&theirs).map(|(a, b)| f(a) / f(b)).collect()
+        };
+        let (rc, rs) = (ratio(|x| x.0), ratio(|x| x.1));
+        let range = |v: &[f64]| {
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(0.0, f64::max);
+            format!("{lo:.2}-{hi:.2}")
+        };
         println!(
-            "  caustica / embree: closest hit {:.2}, shadow {:.2} (rays per second)",
-            closest / eclosest,
-            any / eany
+            "  caustica / embree: closest hit {:.2} (rounds {}), shadow {:.2} (rounds {}) (rays per second, median of the rounds' ratios)",
+            median(rc.clone()),
+            range(&rc),
+            median(rs.clone()),
+            range(&rs)
         );
     }
-    #[cfg(not(feature = "embree"))]
-    let _ = best;
 }
 
 fn main() {
