@@ -72,6 +72,20 @@ impl Default for TileOutput {
 }
 
 impl TileOutput {
+    /// Counts a visible point at `p` of throughput `beta` whose pixel's radius is `r` (one
+    /// that carries nothing is stored but neither counted nor bounded).
+    #[inline]
+    fn add_visible_point(&mut self, p: Vec3, beta: Rgb, r: f32) {
+        if !beta.is_black() {
+            self.visible_points += 1;
+            self.bounds = self
+                .bounds
+                .union_point(p - Vec3::splat(r))
+                .union_point(p + Vec3::splat(r));
+            self.max_radius = self.max_radius.max(r);
+        }
+    }
+
     /// The output of two tiles together.
     pub fn merge(self, o: TileOutput) -> TileOutput {
         TileOutput {
@@ -110,38 +124,10 @@ pub fn trace_tile(
         for tx in 0..tile.w {
             let k = ty * tile.w + tx;
             let (px, py) = (tile.x0 + tx, tile.y0 + ty);
-            sampler.start_pixel_sample([px as i32, py as i32], iteration);
-            let film = sampler.get_pixel_2d();
-            // A time sample only when something moves (each pixel's own, from its sample of
-            // this iteration, as pbrt-v3); a pinhole needs no lens sample.
-            let time = scene
-                .has_motion
-                .then(|| scene.camera.time(sampler.get_1d()));
-            let lens = if scene.camera.needs_lens_sample() {
-                sampler.get_2d()
-            } else {
-                [0.5, 0.5]
-            };
-            let p_film = vec2(px as f32 + film[0], py as f32 + film[1]);
-            // Offset rays for texture filtering, only when some texture can use them.
-            let cam_ray = if scene.needs_differentials && scene.camera.lens_system.is_none() {
-                Some(scene.camera.generate_ray(p_film, lens))
-            } else {
-                None
-            };
-            let cam_ray = match (cam_ray, time) {
-                (Some(c), Some(t)) => Some(scene.camera.retime_all(c, t)),
-                (c, _) => c,
-            };
-            let (mut ray, weight) = match &cam_ray {
-                Some(c) => (c.ray, 1.0),
-                None => match scene.camera.generate_ray_weighted(p_film, lens) {
-                    Some((r, w)) => (time.map_or(r, |t| scene.camera.retime(r, t)), w),
-                    None => {
-                        vps[k] = VisiblePoint::default();
-                        continue;
-                    }
-                },
+            let Some((mut ray, weight, cam_ray)) = camera_ray(scene, sampler, px, py, iteration)
+            else {
+                vps[k] = VisiblePoint::default();
+                continue;
             };
             let mut beta = Rgb::splat(weight);
             let mut ld = Rgb::BLACK;
@@ -241,15 +227,7 @@ pub fn trace_tile(
                         footprint: spread_offset + spread_angle * path_len,
                         ld: Rgb::BLACK,
                     };
-                    let r = pixels[k].stats.radius;
-                    if !beta.is_black() {
-                        out.visible_points += 1;
-                        out.bounds = out
-                            .bounds
-                            .union_point(si.p - Vec3::splat(r))
-                            .union_point(si.p + Vec3::splat(r));
-                        out.max_radius = out.max_radius.max(r);
-                    }
+                    out.add_visible_point(si.p, beta, pixels[k].stats.radius);
                     break;
                 }
                 if depth + 1 < max_depth {
@@ -294,6 +272,50 @@ pub fn trace_tile(
         }
     }
     out
+}
+
+/// Pixel (`px`, `py`)'s camera ray of this iteration: the ray, its weight and, when some
+/// texture filters by ray differentials, the ray with its offsets; None where the camera
+/// has no ray for the sample. Starts the pixel's sample and draws the film position, the
+/// time (only when something moves: each pixel's own, from its sample of this iteration, as
+/// pbrt-v3) and the lens position (a pinhole needs none).
+#[inline(always)]
+fn camera_ray(
+    scene: &crate::scene::Scene,
+    sampler: &mut HaltonSampler,
+    px: usize,
+    py: usize,
+    iteration: u32,
+) -> Option<(Ray, f32, Option<crate::camera::CameraRay>)> {
+    sampler.start_pixel_sample([px as i32, py as i32], iteration);
+    let film = sampler.get_pixel_2d();
+    let time = scene
+        .has_motion
+        .then(|| scene.camera.time(sampler.get_1d()));
+    let lens = if scene.camera.needs_lens_sample() {
+        sampler.get_2d()
+    } else {
+        [0.5, 0.5]
+    };
+    let p_film = vec2(px as f32 + film[0], py as f32 + film[1]);
+    // Offset rays for texture filtering, only when some texture can use them.
+    let cam_ray = if scene.needs_differentials && scene.camera.lens_system.is_none() {
+        Some(scene.camera.generate_ray(p_film, lens))
+    } else {
+        None
+    };
+    let cam_ray = match (cam_ray, time) {
+        (Some(c), Some(t)) => Some(scene.camera.retime_all(c, t)),
+        (c, _) => c,
+    };
+    let (ray, weight) = match &cam_ray {
+        Some(c) => (c.ray, 1.0),
+        None => {
+            let (r, w) = scene.camera.generate_ray_weighted(p_film, lens)?;
+            (time.map_or(r, |t| scene.camera.retime(r, t)), w)
+        }
+    };
+    Some((ray, weight, cam_ray))
 }
 
 /// The sample values of one vertex's direct lighting.

@@ -5,6 +5,7 @@
 
 use super::{PixelAtomics, SppmContext, VisiblePoint};
 use crate::bsdf::{BsdfRef, TransportMode, ALL};
+use crate::geometry::Ray;
 use crate::integrators::direct::bsdf_at;
 use crate::media::MediumSample;
 use crate::sampling::radical_inverse;
@@ -137,6 +138,40 @@ fn emission_medium(
     scene.medium_after(&si, -ray.d, declared)
 }
 
+/// A photon's light and emitted ray from its first dimensions (`ri(0)` the light, 1–4 the
+/// ray, 5 its time when something moves): (light, ray, throughput), or None for a sample
+/// that carries nothing.
+#[inline(always)]
+fn emit(ctx: &SppmContext<'_>, ri: &impl Fn(usize) -> f32) -> Option<(usize, Ray, Rgb)> {
+    let scene = ctx.scene;
+    let (light_idx, light_pmf, _) = ctx.light_distr.sample_discrete(ri(0));
+    if light_pmf == 0.0 {
+        return None;
+    }
+    let light = &scene.lights[light_idx];
+    let mut le = light.sample_le(&scene.geometry, [ri(1), ri(2)], [ri(3), ri(4)])?;
+    if scene.has_motion {
+        le.ray.time = scene.camera.time(ri(5));
+    }
+    if le.pdf_pos == 0.0 || le.pdf_dir == 0.0 || le.le.is_black() {
+        return None;
+    }
+    let beta = le.le * (le.n.abs_dot(le.ray.d) / (light_pmf * le.pdf_pos * le.pdf_dir));
+    (!beta.is_black() && beta.is_finite()).then_some((light_idx, le.ray, beta))
+}
+
+/// The photon's Russian roulette at a bounce from throughput `beta` to `b_new` (§4.3): the
+/// termination probability q = max(0, 1 − lum(b_new) / lum(beta)), or None where the path
+/// ends anyway (no throughput before, or not a finite one after).
+#[inline(always)]
+fn roulette(beta: Rgb, b_new: Rgb) -> Option<f32> {
+    let lum = beta.luminance();
+    if !(lum > 0.0) || !b_new.is_finite() {
+        return None;
+    }
+    Some((1.0 - b_new.luminance() / lum).max(0.0))
+}
+
 /// Trace photon `k` of `iteration`; `on_hit(p, wi, β)` is called at every hit from the
 /// second on (where the photon is deposited) and says whether a visible point can see it
 /// there, which `tally` records for the photon's light. `bsdf` is scratch memory for the
@@ -165,33 +200,16 @@ pub fn trace_photon(
             seeded(u, seed, dim)
         }
     };
-    let (light_idx, light_pmf, _) = ctx.light_distr.sample_discrete(ri(0));
-    if light_pmf == 0.0 {
-        return;
-    }
-    let light = &scene.lights[light_idx];
-    let u1 = [ri(1), ri(2)];
-    let u2 = [ri(3), ri(4)];
-    // Dimension 5 is the photon's time (pbrt-v3's), drawn only when something moves.
-    let mut dim = 6usize;
-    let Some(mut le) = light.sample_le(&scene.geometry, u1, u2) else {
+    let Some((light_idx, mut ray, mut beta)) = emit(ctx, &ri) else {
         return;
     };
-    if scene.has_motion {
-        le.ray.time = scene.camera.time(ri(5));
-    }
-    if le.pdf_pos == 0.0 || le.pdf_dir == 0.0 || le.le.is_black() {
-        return;
-    }
-    let mut beta = le.le * (le.n.abs_dot(le.ray.d) / (light_pmf * le.pdf_pos * le.pdf_dir));
-    if beta.is_black() || !beta.is_finite() {
-        return;
-    }
+    let light = &scene.lights[light_idx];
+    // Dimensions 0–4 chose the light and its ray, 5 is the photon's time.
+    let mut dim = 6usize;
     stats.emitted += 1;
     tally.shot[light_idx] += 1;
     tally.emitted[light_idx] += beta.luminance() as f64;
     let mut reached = false;
-    let mut ray = le.ray;
     let mut depth = 0u32;
     let mut crossings = 0u32;
     let mut medium = scene.light_media.get(light_idx).copied().unwrap_or(NONE);
@@ -218,11 +236,9 @@ pub fn trace_photon(
                             on_medium(super::volume::VolumePhoton { p, wi, phi });
                         }
                     }
-                    let lum = beta.luminance();
-                    if !(lum > 0.0) || !b_new.is_finite() {
+                    let Some(q) = roulette(beta, b_new) else {
                         break;
-                    }
-                    let q = (1.0 - b_new.luminance() / lum).max(0.0);
+                    };
                     let (u_dir, u_rr) = ([ri(dim), ri(dim + 1)], ri(dim + 2));
                     dim += 3;
                     if u_rr < q {
@@ -230,7 +246,7 @@ pub fn trace_photon(
                     }
                     beta = b_new / (1.0 - q);
                     let (w, _) = m.phase().sample_p(wi, u_dir);
-                    ray = crate::geometry::Ray::new(p, w, f32::INFINITY).at_time(ray.time);
+                    ray = Ray::new(p, w, f32::INFINITY).at_time(ray.time);
                     depth += 1;
                     continue;
                 }
@@ -273,11 +289,9 @@ pub fn trace_photon(
         }
         let ns = bsdf.geo.frame.z;
         let b_new: Rgb = beta * bs.f * (wo.abs_dot(ns) * bs.wi.abs_dot(si.n) / (wo_ng * bs.pdf));
-        let lum = beta.luminance();
-        if !(lum > 0.0) || !b_new.is_finite() {
+        let Some(q) = roulette(beta, b_new) else {
             break;
-        }
-        let q = (1.0 - b_new.luminance() / lum).max(0.0);
+        };
         // No sample is below q = 0 (a bounce that keeps the throughput, as a specular one
         // does): the dimension is consumed without being computed.
         let stop = q > 0.0 && ri(dim) < q;
