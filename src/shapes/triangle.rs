@@ -72,12 +72,11 @@ impl TriangleMesh {
         let [p0, p1, p2] = self.positions(i);
         0.5 * (p1 - p0).cross(p2 - p0).length()
     }
-    fn uvs(&self, i: usize) -> [Vec2; 3] {
+    /// Texture coordinates of the triangle with vertex indices `[a, b, c]`.
+    #[inline(always)]
+    fn uvs_at(&self, [a, b, c]: [usize; 3]) -> [Vec2; 3] {
         match &self.uv {
-            Some(uv) => {
-                let [a, b, c] = self.tri(i);
-                [uv[a], uv[b], uv[c]]
-            }
+            Some(uv) => [uv[a], uv[b], uv[c]],
             None => [vec2(0.0, 0.0), vec2(1.0, 0.0), vec2(1.0, 1.0)],
         }
     }
@@ -104,8 +103,13 @@ impl TriangleMesh {
     /// if the mesh has normals.
     #[inline(always)]
     fn interpolated_normal(&self, i: usize, b: [f32; 3]) -> Option<Vec3> {
+        self.interpolated_normal_at(self.tri(i), b)
+    }
+
+    /// [`Self::interpolated_normal`] of the triangle with vertex indices `[a, bb, c]`.
+    #[inline(always)]
+    fn interpolated_normal_at(&self, [a, bb, c]: [usize; 3], b: [f32; 3]) -> Option<Vec3> {
         let ns = self.n.as_ref()?;
-        let [a, bb, c] = self.tri(i);
         Some(ns[a] * b[0] + ns[bb] * b[1] + ns[c] * b[2])
     }
 
@@ -136,8 +140,22 @@ impl TriangleMesh {
         b: [f32; 3],
         prim: [u32; 3],
     ) -> SurfaceInteraction {
-        let [p0, p1, p2] = self.positions(i);
-        let [uv0, uv1, uv2] = self.uvs(i);
+        self.interaction_at(self.tri(i), self.positions(i), ray, t, b, prim)
+    }
+
+    /// [`Self::interaction_of`] given the triangle's vertex indices and positions (a packet
+    /// of the hierarchy holds both, in cache after the hit test).
+    #[inline]
+    pub fn interaction_at(
+        &self,
+        tri: [usize; 3],
+        [p0, p1, p2]: [Vec3; 3],
+        ray: &Ray,
+        t: f32,
+        b: [f32; 3],
+        prim: [u32; 3],
+    ) -> SurfaceInteraction {
+        let [uv0, uv1, uv2] = self.uvs_at(tri);
         let duv02 = uv0 - uv2;
         let duv12 = uv1 - uv2;
         let dp02 = p0 - p2;
@@ -163,11 +181,11 @@ impl TriangleMesh {
             uv0.x * b[0] + uv1.x * b[1] + uv2.x * b[2],
             uv0.y * b[0] + uv1.y * b[1] + uv2.y * b[2],
         );
-        let interpolated = self.interpolated_normal(i, b);
+        let interpolated = self.interpolated_normal_at(tri, b);
         let n = self.orient_by(ng_raw, interpolated);
 
         // Shading geometry.
-        let [ia, ib, ic] = self.tri(i);
+        let [ia, ib, ic] = tri;
         let mut ns = n;
         let mut dndu = Vec3::ZERO;
         let mut dndv = Vec3::ZERO;
