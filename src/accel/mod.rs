@@ -83,10 +83,10 @@ pub struct PrimSet {
     info: Vec<PrimInfo>,
     /// leaves of two or more plain triangles, four to a packet
     tri4: Vec<Tri4>,
-    /// the vertex indices in its mesh of each packet lane's triangle: a hit prefetches its
-    /// entry during the traversal, and its interaction reads them here with the positions
-    /// from the packet (in cache after the test), so that it waits for no index buffer
-    tri4_idx: Vec<[[u32; 3]; 4]>,
+    /// the vertex indices of each primitive that is a triangle, in its mesh (in `info`'s
+    /// order; zero for other primitives): a hit prefetches its entry with its info, and its
+    /// interaction reads them here, so that it waits for no index buffer before the vertices
+    tri_idx: Vec<[u32; 3]>,
 }
 
 /// A curve segment with its placement.
@@ -212,9 +212,6 @@ pub struct Hit {
     pub prim: u32,
     /// instance index, or [`NONE`] for the top level
     pub instance: u32,
-    /// the triangle packet and lane of a packet hit (`4 × packet + lane` in its set's
-    /// `tri4`), or [`NONE`]
-    pub packet: u32,
 }
 
 /// Statistics of the built acceleration structure.
@@ -243,6 +240,15 @@ impl PrimSet {
         let (bvh, order) = Bvh::build_wide(&bounds, &packable, width);
         let info: Vec<PrimInfo> = order.iter().map(|&i| prims[i as usize].0).collect();
         drop(prims);
+        let tri_idx = info
+            .iter()
+            .map(|pi| match pi.shape {
+                ShapeRef::Triangle { mesh, tri } => geometry.meshes[mesh as usize]
+                    .tri(tri as usize)
+                    .map(|v| v as u32),
+                _ => [0; 3],
+            })
+            .collect();
         let mut bvh = bvh;
         let packs = |first: u32, count: u32| {
             let all = (first..first + count).all(|i| match info[i as usize].shape {
@@ -254,37 +260,27 @@ impl PrimSet {
         // Counted first, so that the packets are reserved exactly (on huge pages).
         let n_packets: usize = bvh.leaves_mut().filter_map(|(c, n)| packs(*c, *n)).sum();
         let mut tri4 = crate::memory::with_capacity_on_huge_pages(n_packets);
-        let mut tri4_idx = Vec::with_capacity(n_packets);
         let mut tris: Vec<([Vec3; 3], u32)> = Vec::with_capacity(8);
-        let mut idx: Vec<[u32; 3]> = Vec::with_capacity(8);
         for (child, count) in bvh.leaves_mut() {
             let Some(n) = packs(*child, *count) else {
                 continue;
             };
             tris.clear();
-            idx.clear();
             for i in *child..*child + *count {
                 if let ShapeRef::Triangle { mesh, tri } = info[i as usize].shape {
-                    let m = &geometry.meshes[mesh as usize];
-                    tris.push((m.positions(tri as usize), i));
-                    idx.push(m.tri(tri as usize).map(|v| v as u32));
+                    tris.push((geometry.meshes[mesh as usize].positions(tri as usize), i));
                 }
             }
             *child = tri4.len() as u32;
             *count = PACKET_LEAF | n as u32;
             tri4.extend(tris.chunks(4).map(Tri4::pack));
-            tri4_idx.extend(idx.chunks(4).map(|ix| {
-                let mut lanes = [[0; 3]; 4];
-                lanes[..ix.len()].copy_from_slice(ix);
-                lanes
-            }));
         }
         debug_assert_eq!(tri4.len(), n_packets);
         PrimSet {
             bvh,
             info,
             tri4,
-            tri4_idx,
+            tri_idx,
         }
     }
 
@@ -369,9 +365,7 @@ impl bvh::ClosestLeaf for HitLeaf<'_> {
         if count & PACKET_LEAF != 0 {
             let packets = first as usize..(first + (count & !PACKET_LEAF)) as usize;
             let mut found = false;
-            let first_packet = packets.start;
-            for (k, pk) in set.tri4[packets].iter().enumerate() {
-                let pk_index = first_packet + k;
+            for pk in &set.tri4[packets] {
                 let h = tri4_intersect(ray.o, sh, *t_max, pk);
                 let mut m = h.hit | h.fallback;
                 while m != 0 {
@@ -388,14 +382,13 @@ impl bvh::ClosestLeaf for HitLeaf<'_> {
                         // The interaction reads the hit's info next: its fetch can overlap
                         // the rest of the traversal.
                         stack::prefetch(set.info.as_ptr().wrapping_add(pk.prim[j] as usize));
-                        stack::prefetch(set.tri4_idx.as_ptr().wrapping_add(pk_index));
+                        stack::prefetch(set.tri_idx.as_ptr().wrapping_add(pk.prim[j] as usize));
                         *t_max = t;
                         *self.hit = Hit {
                             t,
                             b: [b0, b1, b2],
                             prim: pk.prim[j],
                             instance,
-                            packet: 4 * pk_index as u32 + j as u32,
                         };
                         found = true;
                     }
@@ -550,7 +543,6 @@ impl Geometry {
                     b: [b0, b1, b2],
                     prim: i,
                     instance,
-                    packet: NONE,
                 };
                 true
             }
@@ -563,7 +555,6 @@ impl Geometry {
                         b: [0.0; 3],
                         prim: i,
                         instance,
-                        packet: NONE,
                     };
                     true
                 } else {
@@ -579,7 +570,6 @@ impl Geometry {
                         b: [0.0; 3],
                         prim: i,
                         instance,
-                        packet: NONE,
                     };
                     true
                 } else {
@@ -623,7 +613,6 @@ impl Geometry {
             b: [0.0; 3],
             prim: 0,
             instance: NONE,
-            packet: NONE,
         };
         if self.intersect_set(&self.top, ray, &mut t_max, &mut hit, NONE) {
             Some(hit)
@@ -698,17 +687,13 @@ impl Geometry {
     /// The full surface interaction of a hit (material and light indices filled in).
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         let info = *self.hit_info(hit);
-        if let (ShapeRef::Triangle { mesh, tri }, NONE) = (info.shape, hit.instance) {
+        if let (ShapeRef::Triangle { mesh, .. }, NONE) = (info.shape, hit.instance) {
             // The common case, returned as built (see `TriangleMesh::interaction_of`).
             let prim = [info.material, info.area_light, info.medium];
             let m = &self.meshes[mesh as usize];
-            if hit.packet != NONE {
-                let (k, j) = ((hit.packet >> 2) as usize, (hit.packet & 3) as usize);
-                let tri = self.top.tri4_idx[k][j].map(|v| v as usize);
-                let p = self.top.tri4[k].triangle(j);
-                return m.interaction_at(tri, p, ray, hit.t, hit.b, prim);
-            }
-            return m.interaction_of(tri as usize, ray, hit.t, hit.b, prim);
+            let tri = self.top.tri_idx[hit.prim as usize].map(|v| v as usize);
+            let p = tri.map(|v| m.p[v]);
+            return m.interaction_at(tri, p, ray, hit.t, hit.b, prim);
         }
         let (local_ray, inst) = if hit.instance == NONE {
             (*ray, None)
@@ -867,7 +852,7 @@ mod tests {
         assert!(geo.top.tri4.len() > 300, "{} packets", geo.top.tri4.len());
         let mesh = &geo.meshes[0];
         let mut rng = Rng::new(17);
-        let (mut hits, mut occluded, mut packet_hits) = (0, 0, 0);
+        let (mut hits, mut occluded) = (0, 0);
         for _ in 0..4000 {
             let o = vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 12.0 - vec3(1.0, 1.0, 1.0);
             let d = uniform_sample_sphere(rng.uniform2());
@@ -891,21 +876,15 @@ mod tests {
                     panic!("not a triangle");
                 };
                 assert_eq!(tri as usize, i);
-                // The interaction built from the packet (its positions and vertex indices)
-                // is the one built from the mesh.
+                // The interaction built from the set's vertex indices is the mesh's own.
                 let from_mesh = mesh.interaction_of(i, &ray, h.t, h.b, [0, NONE, 0]);
                 let si = geo.interaction(&ray, &h);
                 assert_eq!(format!("{si:?}"), format!("{from_mesh:?}"));
-                packet_hits += usize::from(h.packet != NONE);
                 hits += 1;
             }
             assert_eq!(geo.occluded(&ray), brute.is_some());
             occluded += usize::from(brute.is_some());
         }
         assert!(hits > 1000 && occluded < 3900, "{hits} {occluded}");
-        assert!(
-            packet_hits > hits / 2,
-            "{packet_hits} of {hits} hits on packets"
-        );
     }
 }
