@@ -61,7 +61,7 @@ pub struct Camera {
 /// film plane affinely to the near plane, and normalising commutes with the camera-to-world
 /// rotation, so this is the same ray as the general path up to float rounding.
 #[derive(Clone, Copy, Debug)]
-struct Pinhole {
+pub struct Pinhole {
     o: Vec3,
     c: Vec3,
     dx: Vec3,
@@ -86,6 +86,13 @@ impl Pinhole {
             dx: to_world(col(0)),
             dy: to_world(col(1)),
         })
+    }
+
+    /// The ray through raster position `p_film` (what [`Camera::generate_ray_main`] gives).
+    #[inline(always)]
+    pub fn ray(&self, p_film: Vec2) -> Ray {
+        let d = self.c + self.dx * p_film.x + self.dy * p_film.y;
+        Ray::new(self.o, d.normalize(), f32::INFINITY)
     }
 }
 
@@ -269,10 +276,15 @@ impl Camera {
     #[inline]
     pub fn generate_ray_main(&self, p_film: Vec2, lens: [f32; 2]) -> Ray {
         if let Some(ph) = &self.pinhole {
-            let d = ph.c + ph.dx * p_film.x + ph.dy * p_film.y;
-            return Ray::new(ph.o, d.normalize(), f32::INFINITY);
+            return ph.ray(p_film);
         }
         self.generate_ray_general(p_film, lens)
+    }
+
+    /// The closed-form rays of a pinhole perspective camera, when this is one (its rays need
+    /// no lens sample and have weight 1).
+    pub fn pinhole(&self) -> Option<&Pinhole> {
+        self.pinhole.as_ref()
     }
 
     /// [`Self::generate_ray_main`] through the raster-to-camera and camera-to-world transforms.

@@ -97,6 +97,63 @@ impl TileOutput {
     }
 }
 
+/// Where a tile's camera rays come from: [`camera_ray`], or a pinhole camera's closed form
+/// where nothing else (motion, a lens, ray differentials) is needed. The tile's loop is
+/// compiled once for each: with one loop for both, the two rays met in a stack slot that the
+/// closed form wrote in pieces and the loop read whole, a store-forwarding stall per ray
+/// (a tenth of the camera pass's own samples in killeroo-simple).
+trait RaySource: Copy {
+    /// Pixel (`px`, `py`)'s camera ray of this iteration, as [`camera_ray`] gives it.
+    fn ray(
+        self,
+        scene: &crate::scene::Scene,
+        sampler: &mut HaltonSampler,
+        px: usize,
+        py: usize,
+        iteration: u32,
+    ) -> Option<(Ray, f32, Option<crate::camera::CameraRay>)>;
+}
+
+/// Any camera ([`camera_ray`]).
+#[derive(Clone, Copy)]
+struct AnyCamera;
+
+impl RaySource for AnyCamera {
+    #[inline(always)]
+    fn ray(
+        self,
+        scene: &crate::scene::Scene,
+        sampler: &mut HaltonSampler,
+        px: usize,
+        py: usize,
+        iteration: u32,
+    ) -> Option<(Ray, f32, Option<crate::camera::CameraRay>)> {
+        camera_ray(scene, sampler, px, py, iteration)
+    }
+}
+
+/// A pinhole camera that needs no time, lens sample or differentials: the same samples
+/// drawn and the same ray as [`camera_ray`] gives.
+#[derive(Clone, Copy)]
+struct PlainPinhole<'a>(&'a crate::camera::Pinhole);
+
+impl RaySource for PlainPinhole<'_> {
+    #[inline(always)]
+    fn ray(
+        self,
+        _scene: &crate::scene::Scene,
+        sampler: &mut HaltonSampler,
+        px: usize,
+        py: usize,
+        iteration: u32,
+    ) -> Option<(Ray, f32, Option<crate::camera::CameraRay>)> {
+        sampler.start_pixel_sample([px as i32, py as i32], iteration);
+        let film = sampler.get_pixel_2d();
+        let p_film = vec2(px as f32 + film[0], py as f32 + film[1]);
+        Some((self.0.ray(p_film), 1.0, None))
+    }
+}
+
 /// Trace one iteration's camera paths for one tile. Nothing but `vps` and `scratch` is
 /// written: each pixel's emitted and direct light goes into its visible point's `ld`, which
 /// the statistics update adds to the pixel (so an iteration that is abandoned leaves no trace).
@@ -112,166 +169,217 @@ pub fn trace_tile(
     vps: &mut [VisiblePoint],
     vvps: &mut [VolumePoint],
 ) -> TileOutput {
-    let _flush = crate::integrators::fpenv::FlushDenormals::new();
     let scene = ctx.scene;
-    let max_depth = ctx.settings.max_depth;
-    let lights = &ctx.direct_lights;
-    let (spread_angle, spread_offset) = scene.camera.pixel_spread();
-    scratch.lobes.clear();
-    let mut out = TileOutput::default();
-    let mut bsdf = crate::bsdf::Bsdf::empty(TransportMode::Radiance);
-    for ty in 0..tile.h {
-        for tx in 0..tile.w {
-            let k = ty * tile.w + tx;
-            let (px, py) = (tile.x0 + tx, tile.y0 + ty);
-            let Some((mut ray, weight, cam_ray)) = camera_ray(scene, sampler, px, py, iteration)
-            else {
-                vps[k] = VisiblePoint::default();
-                continue;
-            };
-            let mut beta = Rgb::splat(weight);
-            let mut ld = Rgb::BLACK;
-            let mut specular_bounce = false;
-            let mut prev: Option<PrevVertex> = None;
-            let mut depth = 0u32;
-            let mut crossings = 0u32;
-            let mut path_len = 0.0f32;
-            vps[k] = VisiblePoint::default();
-            let media = scene.has_media();
-            let mut medium = scene.camera_medium;
-            let mut rng = media.then(|| pixel_rng(ctx, px, py, iteration));
-            if media {
-                vvps[k] = VolumePoint::default();
-            }
-            while depth < max_depth {
-                let hit = scene.intersect(&ray);
-                if let (true, Some(rng)) = (medium != NONE, rng.as_mut()) {
-                    let t_end = hit.as_ref().map_or(f32::INFINITY, |si| si.t);
-                    let seg = Segment {
-                        medium,
-                        ray: &ray,
-                        t_end,
-                        depth,
-                    };
-                    if !seg.trace(ctx, &mut beta, &mut ld, sampler, rng, &mut vvps[k]) {
-                        break;
-                    }
-                }
-                // Emission the path finds: at full weight from the camera and after specular
-                // bounces, MIS-weighted after a bounce that took the BSDF half of a
-                // vertex's direct lighting (`prev`).
-                let sees_emission = depth == 0 || specular_bounce || prev.is_some();
-                let Some(si) = hit.as_ref() else {
-                    if sees_emission {
-                        ld += beta * found_emission(scene, lights, Mis, &ray, None, prev.as_ref());
-                    }
-                    break;
-                };
-                path_len += si.t * ray.d.length();
-                let diffs = match &cam_ray {
-                    Some(c) if depth == 0 && crossings == 0 => TexDiffs::at(si, c, ctx.diff_scale),
-                    _ => None,
-                };
-                if !bsdf_at(
-                    scene,
-                    si,
-                    TransportMode::Radiance,
-                    diffs.as_ref(),
-                    &mut bsdf,
-                ) {
-                    crossings += 1;
-                    if crossings > MAX_INTERFACE_CROSSINGS {
-                        break;
-                    }
-                    medium = scene.medium_after(si, ray.d, medium);
-                    ray = si.spawn_ray(ray.d);
+    let cam = &scene.camera;
+    // What `camera_ray` needs beyond the film sample: a time, a lens sample, differentials.
+    let needs_more = scene.has_motion
+        || cam.needs_lens_sample()
+        || (scene.needs_differentials && cam.lens_system.is_none());
+    let out = TileIo {
+        ctx,
+        iteration,
+        tile,
+        tile_index,
+        pixels,
+    };
+    match cam.pinhole().filter(|_| !needs_more) {
+        Some(ph) => out.trace(PlainPinhole(ph), sampler, scratch, vps, vvps),
+        None => out.trace(AnyCamera, sampler, scratch, vps, vvps),
+    }
+}
+
+/// What [`trace_tile`] reads.
+struct TileIo<'a, 'b> {
+    ctx: &'a SppmContext<'b>,
+    iteration: u32,
+    tile: &'a Tile,
+    tile_index: u32,
+    pixels: &'a [PixelState],
+}
+
+impl TileIo<'_, '_> {
+    /// [`trace_tile`] with the rays of `rays`.
+    fn trace<R: RaySource>(
+        &self,
+        rays: R,
+        sampler: &mut HaltonSampler,
+        scratch: &mut TileScratch,
+        vps: &mut [VisiblePoint],
+        vvps: &mut [VolumePoint],
+    ) -> TileOutput {
+        let (ctx, iteration, tile, tile_index, pixels) = (
+            self.ctx,
+            self.iteration,
+            self.tile,
+            self.tile_index,
+            self.pixels,
+        );
+        let _flush = crate::integrators::fpenv::FlushDenormals::new();
+        let scene = ctx.scene;
+        let max_depth = ctx.settings.max_depth;
+        let lights = &ctx.direct_lights;
+        let (spread_angle, spread_offset) = scene.camera.pixel_spread();
+        scratch.lobes.clear();
+        let mut out = TileOutput::default();
+        let mut bsdf = crate::bsdf::Bsdf::empty(TransportMode::Radiance);
+        for ty in 0..tile.h {
+            for tx in 0..tile.w {
+                let k = ty * tile.w + tx;
+                let (px, py) = (tile.x0 + tx, tile.y0 + ty);
+                let Some((mut ray, weight, cam_ray)) = rays.ray(scene, sampler, px, py, iteration)
+                else {
+                    vps[k] = VisiblePoint::default();
                     continue;
+                };
+                let mut beta = Rgb::splat(weight);
+                let mut ld = Rgb::BLACK;
+                let mut specular_bounce = false;
+                let mut prev: Option<PrevVertex> = None;
+                let mut depth = 0u32;
+                let mut crossings = 0u32;
+                let mut path_len = 0.0f32;
+                vps[k] = VisiblePoint::default();
+                let media = scene.has_media();
+                let mut medium = scene.camera_medium;
+                let mut rng = media.then(|| pixel_rng(ctx, px, py, iteration));
+                if media {
+                    vvps[k] = VolumePoint::default();
                 }
-                let wo = si.wo;
-                if sees_emission {
-                    ld += beta * found_emission(scene, lights, Mis, &ray, Some(si), prev.as_ref());
-                }
-                let is_diffuse = bsdf.has_component(DIFFUSE | REFLECTION | TRANSMISSION);
-                let ends = is_diffuse || depth + 1 >= max_depth;
-                if let Some(u) = DirectSamples::draw(sampler, rng.is_some(), ends, &bsdf, scene) {
-                    ld += beta
-                        * match rng.as_mut() {
-                            // In media: a light sample with the transmittance to the light.
-                            Some(rng) => light_sample_media(
-                                scene,
-                                lights,
-                                &Scatterer::Surface(si, &bsdf.view()),
-                                medium,
-                                u.choice,
-                                u.light,
-                                DirectStrategy::Light,
-                                rng,
-                            ),
-                            None => surface_direct(scene, lights, si, &bsdf, ends, &u),
+                while depth < max_depth {
+                    let hit = scene.intersect(&ray);
+                    if let (true, Some(rng)) = (medium != NONE, rng.as_mut()) {
+                        let t_end = hit.as_ref().map_or(f32::INFINITY, |si| si.t);
+                        let seg = Segment {
+                            medium,
+                            ray: &ray,
+                            t_end,
+                            depth,
                         };
-                }
-                if is_diffuse
-                    || (depth == max_depth - 1
-                        && bsdf.has_component(GLOSSY | REFLECTION | TRANSMISSION))
-                {
-                    let start = scratch.lobes.len() as u32;
-                    scratch.lobes.extend_from_slice(bsdf.lobes());
-                    vps[k] = VisiblePoint {
-                        p: si.p,
-                        wo,
-                        beta,
-                        geo: bsdf.geo,
-                        lobe_start: start,
-                        lobe_count: bsdf.lobes().len() as u32,
-                        tile: tile_index,
-                        footprint: spread_offset + spread_angle * path_len,
-                        ld: Rgb::BLACK,
-                    };
-                    out.add_visible_point(si.p, beta, pixels[k].stats.radius);
-                    break;
-                }
-                if depth + 1 < max_depth {
-                    let u = sampler.get_2d();
-                    let Some(bs) = bsdf.sample_f(wo, u) else {
-                        break;
-                    };
-                    if bs.f.is_black() || bs.pdf == 0.0 {
-                        break;
-                    }
-                    specular_bounce = bs.is_specular();
-                    // Outside media the BSDF half of this vertex's direct lighting is the
-                    // continuation itself (see `surface_direct`).
-                    prev = (rng.is_none() && !specular_bounce).then_some(PrevVertex {
-                        p: si.p,
-                        n: bsdf.geo.frame.z,
-                        pdf: bs.pdf,
-                    });
-                    beta = beta * bs.f * (bs.wi.abs_dot(bsdf.geo.frame.z) / bs.pdf);
-                    let lum = beta.luminance();
-                    if lum < 0.25 {
-                        let continue_prob = lum.min(1.0);
-                        if sampler.get_1d() > continue_prob || continue_prob <= 0.0 {
+                        if !seg.trace(ctx, &mut beta, &mut ld, sampler, rng, &mut vvps[k]) {
                             break;
                         }
-                        beta /= continue_prob;
                     }
-                    if !beta.is_finite() {
+                    // Emission the path finds: at full weight from the camera and after specular
+                    // bounces, MIS-weighted after a bounce that took the BSDF half of a
+                    // vertex's direct lighting (`prev`).
+                    let sees_emission = depth == 0 || specular_bounce || prev.is_some();
+                    let Some(si) = hit.as_ref() else {
+                        if sees_emission {
+                            ld += beta
+                                * found_emission(scene, lights, Mis, &ray, None, prev.as_ref());
+                        }
+                        break;
+                    };
+                    path_len += si.t * ray.d.length();
+                    let diffs = match &cam_ray {
+                        Some(c) if depth == 0 && crossings == 0 => {
+                            TexDiffs::at(si, c, ctx.diff_scale)
+                        }
+                        _ => None,
+                    };
+                    if !bsdf_at(
+                        scene,
+                        si,
+                        TransportMode::Radiance,
+                        diffs.as_ref(),
+                        &mut bsdf,
+                    ) {
+                        crossings += 1;
+                        if crossings > MAX_INTERFACE_CROSSINGS {
+                            break;
+                        }
+                        medium = scene.medium_after(si, ray.d, medium);
+                        ray = si.spawn_ray(ray.d);
+                        continue;
+                    }
+                    let wo = si.wo;
+                    if sees_emission {
+                        ld += beta
+                            * found_emission(scene, lights, Mis, &ray, Some(si), prev.as_ref());
+                    }
+                    let is_diffuse = bsdf.has_component(DIFFUSE | REFLECTION | TRANSMISSION);
+                    let ends = is_diffuse || depth + 1 >= max_depth;
+                    if let Some(u) = DirectSamples::draw(sampler, rng.is_some(), ends, &bsdf, scene)
+                    {
+                        ld += beta
+                            * match rng.as_mut() {
+                                // In media: a light sample with the transmittance to the light.
+                                Some(rng) => light_sample_media(
+                                    scene,
+                                    lights,
+                                    &Scatterer::Surface(si, &bsdf.view()),
+                                    medium,
+                                    u.choice,
+                                    u.light,
+                                    DirectStrategy::Light,
+                                    rng,
+                                ),
+                                None => surface_direct(scene, lights, si, &bsdf, ends, &u),
+                            };
+                    }
+                    if is_diffuse
+                        || (depth == max_depth - 1
+                            && bsdf.has_component(GLOSSY | REFLECTION | TRANSMISSION))
+                    {
+                        let start = scratch.lobes.len() as u32;
+                        scratch.lobes.extend_from_slice(bsdf.lobes());
+                        vps[k] = VisiblePoint {
+                            p: si.p,
+                            wo,
+                            beta,
+                            geo: bsdf.geo,
+                            lobe_start: start,
+                            lobe_count: bsdf.lobes().len() as u32,
+                            tile: tile_index,
+                            footprint: spread_offset + spread_angle * path_len,
+                            ld: Rgb::BLACK,
+                        };
+                        out.add_visible_point(si.p, beta, pixels[k].stats.radius);
                         break;
                     }
-                    medium = scene.medium_after(si, bs.wi, medium);
-                    ray = si.spawn_ray(bs.wi);
+                    if depth + 1 < max_depth {
+                        let u = sampler.get_2d();
+                        let Some(bs) = bsdf.sample_f(wo, u) else {
+                            break;
+                        };
+                        if bs.f.is_black() || bs.pdf == 0.0 {
+                            break;
+                        }
+                        specular_bounce = bs.is_specular();
+                        // Outside media the BSDF half of this vertex's direct lighting is the
+                        // continuation itself (see `surface_direct`).
+                        prev = (rng.is_none() && !specular_bounce).then_some(PrevVertex {
+                            p: si.p,
+                            n: bsdf.geo.frame.z,
+                            pdf: bs.pdf,
+                        });
+                        beta = beta * bs.f * (bs.wi.abs_dot(bsdf.geo.frame.z) / bs.pdf);
+                        let lum = beta.luminance();
+                        if lum < 0.25 {
+                            let continue_prob = lum.min(1.0);
+                            if sampler.get_1d() > continue_prob || continue_prob <= 0.0 {
+                                break;
+                            }
+                            beta /= continue_prob;
+                        }
+                        if !beta.is_finite() {
+                            break;
+                        }
+                        medium = scene.medium_after(si, bs.wi, medium);
+                        ray = si.spawn_ray(bs.wi);
+                    }
+                    depth += 1;
                 }
-                depth += 1;
-            }
-            // The last guard: a non-finite sample is dropped and counted.
-            if ld.is_finite() {
-                vps[k].ld = ld;
-            } else {
-                out.non_finite += 1;
+                // The last guard: a non-finite sample is dropped and counted.
+                if ld.is_finite() {
+                    vps[k].ld = ld;
+                } else {
+                    out.non_finite += 1;
+                }
             }
         }
+        out
     }
-    out
 }
 
 /// Pixel (`px`, `py`)'s camera ray of this iteration: the ray, its weight and, when some
@@ -452,5 +560,46 @@ impl Segment<'_> {
                 false
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pinhole shortcut draws the same samples and gives the same rays as the general
+    /// camera ray, bit for bit (and is not taken where a lens needs samples).
+    #[test]
+    fn plain_pinhole_rays_are_the_camera_rays() {
+        let text = r#"LookAt 0.3 0.2 5  0 0.1 0  0 1 0
+            Camera "perspective" "float fov" [37]
+            Film "image" "integer xresolution" [40] "integer yresolution" [30]
+            WorldBegin
+            Shape "sphere" "float radius" [1]
+            WorldEnd"#;
+        let dir = std::env::temp_dir();
+        let scene = crate::scene::load_str(text, "pinhole.pbrt", &dir).unwrap();
+        let ph = scene.camera.pinhole().expect("a pinhole camera");
+        assert!(!scene.camera.needs_lens_sample() && !scene.has_motion);
+        let mut a = HaltonSampler::new(8, [40, 30], 0);
+        let mut b = a.clone();
+        for iteration in 0..3 {
+            for (px, py) in [(0, 0), (17, 3), (39, 29), (5, 22)] {
+                let (ra, wa, ca) = camera_ray(&scene, &mut a, px, py, iteration).unwrap();
+                let (rb, wb, cb) = PlainPinhole(ph)
+                    .ray(&scene, &mut b, px, py, iteration)
+                    .unwrap();
+                assert_eq!(format!("{ra:?} {wa}"), format!("{rb:?} {wb}"));
+                assert!(ca.is_none() && cb.is_none());
+                // The next dimension is the same in both: as many were drawn.
+                assert_eq!(a.get_1d(), b.get_1d());
+            }
+        }
+        let lens = text.replace(
+            "\"float fov\" [37]",
+            "\"float fov\" [37] \"float lensradius\" [0.1]",
+        );
+        let thin = crate::scene::load_str(&lens, "lens.pbrt", &dir).unwrap();
+        assert!(thin.camera.pinhole().is_none());
     }
 }
