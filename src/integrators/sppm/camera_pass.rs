@@ -9,7 +9,7 @@ use super::volume::VolumePoint;
 use super::{PixelState, SppmContext, VisiblePoint};
 use crate::bsdf::{Lobe, TransportMode, DIFFUSE, GLOSSY, REFLECTION, TRANSMISSION};
 use crate::geometry::Ray;
-use crate::geometry::{vec2, Bounds3, Vec3};
+use crate::geometry::{vec2, Bounds3, Vec2, Vec3};
 use crate::integrators::direct::DirectStrategy::{self, Mis};
 use crate::integrators::direct::{
     bsdf_at, found_emission, light_sample_mis, sample_one_light, PrevVertex,
@@ -97,6 +97,18 @@ impl TileOutput {
     }
 }
 
+/// A pixel's camera ray of an iteration: the ray, its weight and, when some texture filters by
+/// ray differentials, the ray with its offsets.
+type PixelRay = (Ray, f32, Option<crate::camera::CameraRay>);
+
+/// Starts pixel (`px`, `py`)'s sample of `iteration` and draws its film position (raster).
+#[inline(always)]
+fn film_position(sampler: &mut HaltonSampler, px: usize, py: usize, iteration: u32) -> Vec2 {
+    sampler.start_pixel_sample([px as i32, py as i32], iteration);
+    let film = sampler.get_pixel_2d();
+    vec2(px as f32 + film[0], py as f32 + film[1])
+}
+
 /// Where a tile's camera rays come from: [`camera_ray`], or a pinhole camera's closed form
 /// where nothing else (motion, a lens, ray differentials) is needed. The tile's loop is
 /// compiled once for each: with one loop for both, the two rays met in a stack slot that the
@@ -111,7 +123,7 @@ trait RaySource: Copy {
         px: usize,
         py: usize,
         iteration: u32,
-    ) -> Option<(Ray, f32, Option<crate::camera::CameraRay>)>;
+    ) -> Option<PixelRay>;
 }
 
 /// Any camera ([`camera_ray`]).
@@ -127,7 +139,7 @@ impl RaySource for AnyCamera {
         px: usize,
         py: usize,
         iteration: u32,
-    ) -> Option<(Ray, f32, Option<crate::camera::CameraRay>)> {
+    ) -> Option<PixelRay> {
         camera_ray(scene, sampler, px, py, iteration)
     }
 }
@@ -146,10 +158,8 @@ impl RaySource for PlainPinhole<'_> {
         px: usize,
         py: usize,
         iteration: u32,
-    ) -> Option<(Ray, f32, Option<crate::camera::CameraRay>)> {
-        sampler.start_pixel_sample([px as i32, py as i32], iteration);
-        let film = sampler.get_pixel_2d();
-        let p_film = vec2(px as f32 + film[0], py as f32 + film[1]);
+    ) -> Option<PixelRay> {
+        let p_film = film_position(sampler, px, py, iteration);
         Some((self.0.ray(p_film), 1.0, None))
     }
 }
@@ -394,9 +404,8 @@ fn camera_ray(
     px: usize,
     py: usize,
     iteration: u32,
-) -> Option<(Ray, f32, Option<crate::camera::CameraRay>)> {
-    sampler.start_pixel_sample([px as i32, py as i32], iteration);
-    let film = sampler.get_pixel_2d();
+) -> Option<PixelRay> {
+    let p_film = film_position(sampler, px, py, iteration);
     let time = scene
         .has_motion
         .then(|| scene.camera.time(sampler.get_1d()));
@@ -405,7 +414,6 @@ fn camera_ray(
     } else {
         [0.5, 0.5]
     };
-    let p_film = vec2(px as f32 + film[0], py as f32 + film[1]);
     // Offset rays for texture filtering, only when some texture can use them.
     let cam_ray = if scene.needs_differentials && scene.camera.lens_system.is_none() {
         Some(scene.camera.generate_ray(p_film, lens))
