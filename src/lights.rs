@@ -813,6 +813,33 @@ impl Light {
         }
     }
 
+    /// A lower bound of the solid-angle density of every sample [`Self::sample_li`] gives
+    /// from `ref_p` (0 where none is known: every light but a triangle or a sphere sampled
+    /// by its cone). A triangle's density `d² / (A cos)` is at least `d_min² / A`, with
+    /// `d_min` the distance to the sphere about its centroid through its farthest vertex.
+    pub fn pdf_li_lower_bound(&self, geo: &Geometry, ref_p: Vec3) -> f32 {
+        let Light::Area { shape, area, .. } = self else {
+            return 0.0;
+        };
+        match *shape {
+            AreaShape::Triangle { mesh, tri, .. } => {
+                let [p0, p1, p2] = geo.meshes[mesh as usize].positions(tri as usize);
+                let c = (p0 + p1 + p2) * (1.0 / 3.0);
+                let r2 = c
+                    .distance_squared(p0)
+                    .max(c.distance_squared(p1))
+                    .max(c.distance_squared(p2));
+                let d_min = c.distance(ref_p) - r2.sqrt();
+                if d_min > 0.0 && *area > 0.0 {
+                    d_min * d_min / *area
+                } else {
+                    0.0
+                }
+            }
+            AreaShape::Quadric(q) => geo.quadrics[q as usize].cone_pdf_from(ref_p).unwrap_or(0.0),
+        }
+    }
+
     /// Solid-angle density of [`Self::sample_li`] from `ref_p` for a ray that hit this area
     /// light at `si`.
     pub fn pdf_li_area(&self, geo: &Geometry, ref_p: Vec3, si: &SurfaceInteraction) -> f32 {

@@ -97,6 +97,15 @@ impl TrowbridgeReitz {
         }
     }
 
+    /// The largest value of [`Self::d`]: at the pole for α ≤ 1, where every other direction
+    /// has a larger denominator; for α > 1 the denominator `(cos² + sin² k)²` is still at
+    /// least `min(1, 1/α_max²)²`.
+    pub fn d_max(&self) -> f32 {
+        let (ax, ay) = (self.alpha_x, self.alpha_y);
+        let k = (1.0 / (ax.max(ay) * ax.max(ay))).min(1.0);
+        1.0 / (PI * ax * ay * k * k)
+    }
+
     /// Density of [`Self::sample_wh`]: D_ωo(ωh) = G1(ωo) |ωo·ωh| D(ωh) / |cos θo|.
     pub fn pdf(&self, wo: Vec3, wh: Vec3) -> f32 {
         self.pdf_of_d(wo, wh, self.d(wh))

@@ -635,6 +635,30 @@ impl Lobe {
         }
     }
 
+    /// An upper bound of [`Self::pdf`]`(wo, wi)` over every `wi` (infinite for the lobes
+    /// without one: transmission through a rough interface, where refraction concentrates
+    /// the density, and the composite models). A glossy lobe samples visible normals, whose
+    /// density is `D(ωh) G1(ωo) / (4 |cos θo|)` (see [`TrowbridgeReitz::pdf_of_d`]), at most
+    /// `D_max / (4 |cos θo|)`.
+    pub fn pdf_bound(&self, wo: Vec3) -> f32 {
+        let glossy = |distrib: &TrowbridgeReitz| distrib.d_max() / (4.0 * abs_cos_theta(wo));
+        match self {
+            Lobe::Lambertian { .. }
+            | Lobe::OrenNayar { .. }
+            | Lobe::SubsurfaceExit { .. }
+            | Lobe::LambertianTransmission { .. } => INV_PI,
+            Lobe::SpecularReflection { .. }
+            | Lobe::SpecularTransmission { .. }
+            | Lobe::FresnelSpecular { .. } => 0.0,
+            Lobe::MicrofacetReflection { distrib, .. } => glossy(distrib),
+            Lobe::FresnelBlend { distrib, .. } => 0.5 * (INV_PI + glossy(distrib)),
+            Lobe::MicrofacetTransmission { .. }
+            | Lobe::Disney(_)
+            | Lobe::Hair { .. }
+            | Lobe::Fourier { .. } => f32::INFINITY,
+        }
+    }
+
     /// The value and density of a drawn direction (what [`Self::draw`] left pending).
     #[inline]
     fn settle(&self, wo: Vec3, d: Draw, mode: TransportMode) -> LocalSample {
@@ -1143,6 +1167,18 @@ impl BsdfRef<'_> {
             }
         }
         (f, if n > 0 { pdf / n as f32 } else { 0.0 })
+    }
+
+    /// An upper bound of [`Self::pdf`]`(wo_w, wi, flags)` over every `wi`: the largest of the
+    /// matching lobes' bounds ([`Lobe::pdf_bound`]), since the density is their mean; 0
+    /// when no lobe matches.
+    pub fn pdf_bound(&self, wo_w: Vec3, flags: u8) -> f32 {
+        let wo = self.geo.frame.to_local(wo_w);
+        self.lobes
+            .iter()
+            .filter(|l| l.matches(flags))
+            .map(|l| l.pdf_bound(wo))
+            .fold(0.0, f32::max)
     }
 
     /// Density of [`Self::sample_f`] for world directions.

@@ -453,3 +453,74 @@ fn f_pdf_is_f_and_pdf_bit_for_bit() {
     }
     assert!(fresnel_blend_nonzero > 1000, "{fresnel_blend_nonzero}");
 }
+
+#[test]
+fn pdf_bound_is_never_exceeded() {
+    let mut all = cases();
+    // Smooth to rough, isotropic and not, α above 1 too.
+    for &(ax, ay) in &[(0.01, 0.01), (0.05, 0.3), (1.4, 0.7), (2.5, 2.5)] {
+        let distrib = TrowbridgeReitz::new(ax, ay);
+        all.push((
+            "microfacet",
+            vec![Lobe::MicrofacetReflection {
+                r: Rgb::WHITE,
+                distrib,
+                fresnel: Fresnel::NoOp,
+            }],
+        ));
+        all.push((
+            "substrate",
+            vec![Lobe::FresnelBlend {
+                rd: Rgb::splat(0.5),
+                rs: Rgb::splat(0.3),
+                distrib,
+            }],
+        ));
+    }
+    let mut bounded = 0;
+    for (name, lobes) in &all {
+        let b = frame_bsdf(lobes, TransportMode::Radiance);
+        let view = b.view();
+        let mut rng = Rng::new(23);
+        for _ in 0..200 {
+            let wo = crate::sampling::uniform_sample_sphere(rng.uniform2());
+            let bound = view.pdf_bound(wo, ALL);
+            assert!(bound >= 0.0, "{name}");
+            if !bound.is_finite() {
+                continue;
+            }
+            bounded += 1;
+            for _ in 0..300 {
+                // Sampled directions (where the density is high) and uniform ones.
+                let uniform = crate::sampling::uniform_sample_sphere(rng.uniform2());
+                let sampled = b.sample_f(wo, rng.uniform2()).map(|s| s.wi);
+                for wi in [Some(uniform), sampled].into_iter().flatten() {
+                    let pdf = b.pdf(wo, wi);
+                    assert!(
+                        pdf <= bound * (1.0 + 1e-4),
+                        "{name} {lobes:?}: pdf {pdf} above its bound {bound} at {wo:?} {wi:?}"
+                    );
+                }
+            }
+        }
+    }
+    assert!(bounded > 2000, "{bounded}");
+    // The bound is attained where it can be: a Lambertian lobe at the pole, and a glossy one
+    // of α ≤ 1 seen and sampled along the normal (D and G1 at their largest).
+    let n = vec3(0.0, 0.0, 1.0);
+    let lambert = frame_bsdf(
+        &[Lobe::Lambertian { r: Rgb::WHITE }],
+        TransportMode::Radiance,
+    );
+    assert!((lambert.pdf(n, n) - lambert.view().pdf_bound(n, ALL)).abs() < 1e-6);
+    let glossy = frame_bsdf(
+        &[Lobe::MicrofacetReflection {
+            r: Rgb::WHITE,
+            distrib: TrowbridgeReitz::new(0.2, 0.3),
+            fresnel: Fresnel::NoOp,
+        }],
+        TransportMode::Radiance,
+    );
+    let (p, bound) = (glossy.pdf(n, n), glossy.view().pdf_bound(n, ALL));
+    assert!((p - bound).abs() <= 1e-5 * bound, "{p} against {bound}");
+}

@@ -225,7 +225,37 @@ pub fn found_emission(
     }
 }
 
-/// Direct lighting from light `light_idx` with MIS.
+/// The largest power-heuristic weight that the BSDF-sampled half of [`estimate_direct`] may
+/// carry for the light to be sampled alone instead (see [`bsdf_sampling_negligible`]).
+pub const NEGLIGIBLE_BSDF_WEIGHT: f32 = 1e-3;
+
+/// True when, at `p` with outgoing `wo`, the power-heuristic weight of a BSDF sample that
+/// reaches `light` is at most [`NEGLIGIBLE_BSDF_WEIGHT`] wherever it lands: the BSDF's
+/// density is nowhere above [`BsdfRef::pdf_bound`] and the light's nowhere below
+/// [`Light::pdf_li_lower_bound`]. A small light far away (the sphere of killeroo-simple,
+/// 1/800 of the density of a diffuse lobe) is then sampled alone.
+#[inline]
+pub fn bsdf_sampling_negligible(
+    scene: &Scene,
+    light: &Light,
+    p: Vec3,
+    bsdf: &BsdfRef<'_>,
+    wo: Vec3,
+    flags: u8,
+) -> bool {
+    let pl = light.pdf_li_lower_bound(&scene.geometry, p);
+    let tau = NEGLIGIBLE_BSDF_WEIGHT;
+    pl > 0.0 && {
+        let pb = bsdf.pdf_bound(wo, flags);
+        pb * pb * (1.0 - tau) <= tau * pl * pl
+    }
+}
+
+/// Direct lighting from light `light_idx` with MIS, or from a light sample alone where
+/// [`bsdf_sampling_negligible`] holds: either estimate's expectation is the light's direct
+/// light (light sampling reaches every point of the light that BSDF sampling could), and
+/// where the BSDF sample's weight is below a thousandth the two differ in nothing but the
+/// BSDF sample, its shape intersection and its shadow ray, which are skipped.
 pub fn estimate_direct(
     scene: &Scene,
     light_idx: usize,
@@ -234,17 +264,37 @@ pub fn estimate_direct(
     u_light: [f32; 2],
     u_scatter: [f32; 2],
 ) -> Rgb {
+    estimate_direct_with(scene, light_idx, si, bsdf, [u_light, u_scatter], true)
+}
+
+/// [`estimate_direct`], with `light_alone_where_negligible` false: always both halves of MIS.
+fn estimate_direct_with(
+    scene: &Scene,
+    light_idx: usize,
+    si: &SurfaceInteraction,
+    bsdf: &BsdfRef<'_>,
+    [u_light, u_scatter]: [[f32; 2]; 2],
+    light_alone_where_negligible: bool,
+) -> Rgb {
     let flags = ALL & !SPECULAR;
     let light = &scene.lights[light_idx];
     let geo = &scene.geometry;
     let wo = si.wo;
+    let alone = light.is_delta()
+        || (light_alone_where_negligible
+            && bsdf_sampling_negligible(scene, light, si.p, bsdf, wo, flags));
     let mut ld = Rgb::BLACK;
     if let Some(ls) = light.sample_li(geo, si.p, u_light) {
         if ls.pdf > 0.0 && !ls.li.is_black() {
-            let (f, scatter_pdf) = bsdf.f_pdf(wo, ls.wi, flags);
+            // Alone, the light sample needs no BSDF density.
+            let (f, scatter_pdf) = if alone {
+                (bsdf.f(wo, ls.wi, flags), 0.0)
+            } else {
+                bsdf.f_pdf(wo, ls.wi, flags)
+            };
             let f = f * ls.wi.abs_dot(bsdf.geo.frame.z);
             if !f.is_black() && unoccluded(scene, light, si, &ls) {
-                if light.is_delta() {
+                if alone {
                     ld += f * ls.li / ls.pdf;
                 } else {
                     let w = power_heuristic(ls.pdf, scatter_pdf);
@@ -253,7 +303,7 @@ pub fn estimate_direct(
             }
         }
     }
-    if !light.is_delta() {
+    if !alone {
         ld += bsdf_sample_of_light(scene, light, si, bsdf, u_scatter);
     }
     ld
@@ -334,4 +384,113 @@ pub fn bsdf_at(
     let m = &scene.materials[si.material as usize];
     let ctx = tex_ctx(si, diffs);
     m.bsdf_into(&scene.materials, si, &ctx, &scene.textures, mode, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bsdf::{Bsdf, TransportMode};
+    use crate::geometry::{vec3, Ray};
+    use crate::sampling::Rng;
+
+    /// A floor (`floor` material) under a sphere light of radius `r` whose centre is `h`
+    /// above the origin, with radiance 1.
+    fn scene(floor: &str, r: f32, h: f32) -> Scene {
+        let text = format!(
+            r#"LookAt 0 5 -5  0 0 0  0 1 0
+Camera "perspective"
+WorldBegin
+AttributeBegin
+  Translate 0 {h} 0
+  AreaLightSource "diffuse" "rgb L" [ 1 1 1 ]
+  Material "matte" "rgb Kd" [ 0 0 0 ]
+  Shape "sphere" "float radius" [ {r} ]
+AttributeEnd
+AttributeBegin
+  {floor}
+  Shape "trianglemesh" "point P" [ -50 0 -50  50 0 -50  50 0 50  -50 0 50 ]
+    "integer indices" [ 0 1 2 0 2 3 ]
+AttributeEnd
+WorldEnd
+"#
+        );
+        crate::scene::load_str(&text, "direct-test.pbrt", std::path::Path::new("."))
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// The mean and the standard error of `n` estimates of [`estimate_direct_with`] (red) at
+    /// the floor's point under the light, seen from above at `tilt` off the normal; and
+    /// whether [`bsdf_sampling_negligible`] holds there.
+    fn estimate(s: &Scene, tilt: f32, alone_allowed: bool, n: usize) -> (f64, f64, bool) {
+        let o = vec3(tilt.sin(), tilt.cos(), 0.0) * 0.5;
+        let si = s
+            .intersect(&Ray::new(o, -o, f32::INFINITY))
+            .expect("the floor");
+        let mut bsdf = Bsdf::empty(TransportMode::Radiance);
+        assert!(bsdf_at(s, &si, TransportMode::Radiance, None, &mut bsdf));
+        let view = bsdf.view();
+        let light = &s.lights[0];
+        let negligible = bsdf_sampling_negligible(s, light, si.p, &view, si.wo, ALL & !SPECULAR);
+        let mut rng = Rng::new(41);
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        for _ in 0..n {
+            let u = [rng.uniform2(), rng.uniform2()];
+            let v = estimate_direct_with(s, 0, &si, &view, u, alone_allowed).r as f64;
+            sum += v;
+            sum2 += v * v;
+        }
+        let mean = sum / n as f64;
+        let var = (sum2 / n as f64 - mean * mean).max(0.0);
+        (mean, (var / n as f64).sqrt(), negligible)
+    }
+
+    #[test]
+    fn a_small_far_light_is_sampled_alone_with_the_analytic_mean() {
+        // Directly below a sphere of radius r at height h, a Lambertian floor of albedo ρ
+        // reflects ρ L sin²α = ρ (r / h)².
+        let (r, h, rho) = (0.2f32, 10.0f32, 0.5f64);
+        let s = scene(r#"Material "matte" "rgb Kd" [ 0.5 0.5 0.5 ]"#, r, h);
+        let exact = rho * f64::from(r / h).powi(2);
+        let (alone, se_alone, negligible) = estimate(&s, 0.0, true, 4000);
+        assert!(negligible, "the light should be sampled alone here");
+        let (mis, se_mis, _) = estimate(&s, 0.0, false, 4000);
+        for (name, m, se) in [("alone", alone, se_alone), ("MIS", mis, se_mis)] {
+            assert!(
+                (m - exact).abs() <= 4.0 * se + 1e-4 * exact,
+                "{name}: {m} ± {se} against {exact}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_near_large_light_keeps_both_halves_of_mis() {
+        let (r, h, rho) = (1.0f32, 1.5f32, 0.5f64);
+        let s = scene(r#"Material "matte" "rgb Kd" [ 0.5 0.5 0.5 ]"#, r, h);
+        let exact = rho * f64::from(r / h).powi(2);
+        let (m, se, negligible) = estimate(&s, 0.0, true, 20_000);
+        assert!(!negligible);
+        assert!(
+            (m - exact).abs() <= 4.0 * se + 1e-4 * exact,
+            "{m} ± {se} against {exact}"
+        );
+    }
+
+    #[test]
+    fn glossy_light_alone_and_mis_agree() {
+        // Glossy plastic seen at an angle: no closed form, so the two estimators are
+        // compared with each other.
+        let plastic = r#"Material "plastic" "rgb Kd" [ 0.3 0.3 0.3 ] "rgb Ks" [ 0.5 0.5 0.5 ] "float roughness" [ 0.05 ]"#;
+        let s = scene(plastic, 0.3, 8.0);
+        for tilt in [0.0f32, 0.4, 1.0] {
+            let (alone, se_a, negligible) = estimate(&s, tilt, true, 20_000);
+            assert!(negligible, "tilt {tilt}");
+            let (mis, se_m, _) = estimate(&s, tilt, false, 20_000);
+            let tol = 4.0 * (se_a * se_a + se_m * se_m).sqrt() + 1e-3 * mis.abs();
+            assert!(
+                (alone - mis).abs() <= tol,
+                "tilt {tilt}: alone {alone} ± {se_a}, MIS {mis} ± {se_m}"
+            );
+            assert!(alone > 0.0);
+        }
+    }
 }

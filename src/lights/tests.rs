@@ -387,3 +387,43 @@ fn a_constant_environment_is_sampled_uniformly_over_the_sphere() {
         );
     }
 }
+
+#[test]
+fn pdf_li_lower_bound_holds_for_every_sample() {
+    let g = geometry();
+    let mut rng = Rng::new(31);
+    let mut bounded = std::collections::BTreeMap::new();
+    for (name, light) in lights(&g) {
+        for _ in 0..300 {
+            let p = vec3(
+                rng.uniform() * 8.0 - 4.0,
+                rng.uniform() * 8.0 - 4.0,
+                rng.uniform() * 10.0 - 4.0,
+            );
+            let bound = light.pdf_li_lower_bound(&g, p);
+            assert!(bound >= 0.0 && bound.is_finite(), "{name}: {bound}");
+            if bound == 0.0 {
+                continue;
+            }
+            *bounded.entry(name).or_insert(0) += 1;
+            for _ in 0..200 {
+                let Some(ls) = light.sample_li(&g, p, rng.uniform2()) else {
+                    continue;
+                };
+                assert!(
+                    ls.pdf >= bound * (1.0 - 1e-5),
+                    "{name} at {p:?}: pdf {} below the bound {bound}",
+                    ls.pdf
+                );
+                if name == "sphere" {
+                    // Sampled by its cone: every sample has the bound's density.
+                    assert_eq!(ls.pdf, bound, "{name} at {p:?}");
+                }
+            }
+        }
+    }
+    // The triangles and the sphere have bounds from most points; the others none.
+    let names: Vec<_> = bounded.keys().copied().collect();
+    assert_eq!(names, ["sphere", "triangle", "triangle two-sided"]);
+    assert!(bounded.values().all(|&n| n > 150), "{bounded:?}");
+}

@@ -972,16 +972,25 @@ impl Quadric {
         None
     }
 
+    /// The density of every direction [`Self::sample_from`] gives from `ref_p` when it
+    /// samples the cone that a full sphere subtends there (the same value as its samples
+    /// carry); None when it samples otherwise.
+    pub fn cone_pdf_from(&self, ref_p: Vec3) -> Option<f32> {
+        let (center, radius) = self.world_sphere?;
+        let dc2 = ref_p.distance_squared(center);
+        if !samples_by_cone(dc2, radius) {
+            return None;
+        }
+        let sin2_max = (radius * radius / dc2).min(1.0);
+        let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+        Some(uniform_cone_pdf(cos_max))
+    }
+
     /// Solid-angle density of [`Self::sample_from`] for the direction `wi` from `ref_p`
     /// that hits this shape at `si`.
     pub fn pdf_from(&self, ref_p: Vec3, si: &SurfaceInteraction) -> f32 {
-        if let Some((center, radius)) = self.world_sphere {
-            let dc2 = ref_p.distance_squared(center);
-            if samples_by_cone(dc2, radius) {
-                let sin2_max = (radius * radius / dc2).min(1.0);
-                let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
-                return uniform_cone_pdf(cos_max);
-            }
+        if let Some(pdf) = self.cone_pdf_from(ref_p) {
+            return pdf;
         }
         let wi = si.p - ref_p;
         let d2 = wi.length_squared();
