@@ -4,9 +4,7 @@
 
 use super::{SurfaceInteraction, NONE};
 use crate::geometry::{gamma, vec2, vec3, Ray, Transform, Vec3, PI};
-use crate::sampling::{
-    concentric_sample_disk, uniform_cone_pdf, uniform_sample_cone, uniform_sample_sphere,
-};
+use crate::sampling::{concentric_sample_disk, uniform_sample_sphere};
 
 /// The kind of quadric and its parameters (object space).
 #[derive(Clone, Copy, Debug)]
@@ -911,20 +909,22 @@ impl Quadric {
         if let Some((center, radius)) = self.world_sphere {
             let dc2 = ref_p.distance_squared(center);
             if samples_by_cone(dc2, radius) {
+                let omc = one_minus_cos_max(dc2, radius);
                 let dc = dc2.sqrt();
-                let wc = (center - ref_p) / dc;
-                let frame = crate::geometry::Frame::from_z(wc);
-                let sin2_max = (radius * radius / dc2).min(1.0);
-                let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
-                let local = uniform_sample_cone(u, cos_max);
-                let w = frame.to_world(local);
-                // Intersect the direction with the sphere (nearest root).
-                let b = w.dot(ref_p - center) as f64;
-                let c = dc2 as f64 - (radius as f64) * (radius as f64);
-                let disc = (b * b - c).max(0.0);
-                let t = -b - disc.sqrt();
-                let p = ref_p + w * (t as f32);
-                let mut pn = (p - center).normalize();
+                let frame = crate::geometry::Frame::from_z((center - ref_p) / dc);
+                // A direction uniform in the cone, at θ with 1 − cos θ = u₀ (1 − cos θmax).
+                let e = u[0] * omc;
+                let cos_t = 1.0 - e;
+                let sin2_t = (e * (2.0 - e)).max(0.0);
+                // Where it meets the sphere first: at the angle α about the centre from the
+                // sphere's point nearest `ref_p`, cos α = (D/r) sin²θ + cos θ √(1 − (D/r)² sin²θ)
+                // (D the distance to the centre), in the plane of the direction and the axis.
+                let dr = dc / radius;
+                let cos_a =
+                    (dr * sin2_t + cos_t * (1.0 - dr * dr * sin2_t).max(0.0).sqrt()).min(1.0);
+                let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
+                let (sin_phi, cos_phi) = (u[1] * 2.0 * PI).sin_cos();
+                let mut pn = frame.to_world(vec3(sin_a * cos_phi, sin_a * sin_phi, -cos_a));
                 let p = center + pn * radius;
                 let p_error = p.abs() * gamma(5);
                 if self.flip_normals {
@@ -934,7 +934,7 @@ impl Quadric {
                     p,
                     p_error,
                     n: pn,
-                    pdf: uniform_cone_pdf(cos_max),
+                    pdf: cone_pdf(omc),
                 });
             }
         }
@@ -981,9 +981,7 @@ impl Quadric {
         if !samples_by_cone(dc2, radius) {
             return None;
         }
-        let sin2_max = (radius * radius / dc2).min(1.0);
-        let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
-        Some(uniform_cone_pdf(cos_max))
+        Some(cone_pdf(one_minus_cos_max(dc2, radius)))
     }
 
     /// Solid-angle density of [`Self::sample_from`] for the direction `wi` from `ref_p`
@@ -1008,6 +1006,22 @@ impl Quadric {
 #[inline]
 fn samples_by_cone(dc2: f32, radius: f32) -> bool {
     dc2 > radius * radius * 1.0001
+}
+
+/// 1 − cos θmax of the cone that a sphere of radius `radius` subtends from squared distance
+/// `dc2` to its centre (outside it), as sin²θmax / (1 + cos θmax), which keeps its precision for the small cones of distant lights (killeroo-simple's
+/// sphere: 1 − cos θmax = 2·10⁻⁴, a third of whose digits the subtraction would lose).
+#[inline]
+fn one_minus_cos_max(dc2: f32, radius: f32) -> f32 {
+    let sin2_max = (radius * radius / dc2).min(1.0);
+    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+    sin2_max / (1.0 + cos_max)
+}
+
+/// The density of directions uniform in a cone with 1 − cos θmax = `one_minus_cos`.
+#[inline]
+fn cone_pdf(one_minus_cos: f32) -> f32 {
+    1.0 / (2.0 * PI * one_minus_cos)
 }
 
 #[cfg(test)]
@@ -1209,6 +1223,39 @@ mod tests {
             // Uniform on the sphere: zero mean, E[z²] = 1/3 (standard errors ~0.004, 0.002).
             assert!(mean.length() < 0.03, "{mean:?}");
             assert!((zz - 1.0 / 3.0).abs() < 0.01, "{zz}");
+        }
+    }
+
+    #[test]
+    fn cone_samples_are_the_first_hits_of_their_directions_with_a_precise_density() {
+        let c = vec3(1.0, -2.0, 3.0);
+        let mut rng = crate::sampling::Rng::new(8);
+        // killeroo-simple's light (1 − cos θmax = 2·10⁻⁴), a near sphere and one between.
+        for (r, dist) in [(3.0f32, 150.0f32), (1.0, 1.3), (0.5, 40.0)] {
+            let t = Transform::translate(c) * Transform::rotate(30.0, [0.0, 1.0, 1.0]).unwrap();
+            let q = Quadric::new(QuadricKind::sphere(r, -r, r, 360.0), t, false, NONE);
+            let sin2 = (f64::from(r) / f64::from(dist)).powi(2);
+            let exact = 1.0 / (2.0 * std::f64::consts::PI * sin2 / (1.0 + (1.0 - sin2).sqrt()));
+            let (mut worst, mut off) = (0.0f32, 0);
+            for _ in 0..5000 {
+                let p = c + crate::sampling::uniform_sample_sphere(rng.uniform2()) * dist;
+                let s = q.sample_from(p, rng.uniform2()).expect("a sample");
+                assert!(((s.p - c).length() - r).abs() <= 1e-5 * (r + dist), "{s:?}");
+                assert!(s.n.dot(p - s.p) >= 0.0, "the far side: {s:?}");
+                let rel = (f64::from(s.pdf) - exact).abs() / exact;
+                assert!(rel < 2e-6, "pdf {} against {exact}", s.pdf);
+                let d = (s.p - p).normalize();
+                let t = q.intersect_t(&Ray::new(p, d, f32::INFINITY));
+                let miss = t.map_or(f32::INFINITY, |t| (p + d * t).distance(s.p));
+                worst = worst.max(miss);
+                off += usize::from(miss > 1e-4 * (r + dist));
+            }
+            // Only grazing directions, where the hit moves fastest with the direction, may
+            // land a little off their sample.
+            assert!(
+                off <= 25 && worst < 2e-2 * r,
+                "r {r}: {off} off, worst {worst}"
+            );
         }
     }
 
