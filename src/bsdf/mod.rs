@@ -1214,7 +1214,13 @@ impl BsdfRef<'_> {
     /// The first half of [`Self::sample_f`]: the lobe and the direction, with the value and
     /// the density left to [`Self::settle`] where they can be (a caller that only needs them
     /// when the direction reaches something skips them otherwise; the result is the same).
-    #[inline]
+    ///
+    /// Forced inline, as is [`Self::settle`]: called, they return their structs through
+    /// memory written a field at a time, and the caller's first wide load of them waited for
+    /// the stores (a store-forwarding stall: a fifth of the path tracer's loop's own samples
+    /// on the Cornell box, where inlined they take 0.3 % fewer instructions and the frame
+    /// 2.6 % less time, median of five alternated pairs).
+    #[inline(always)]
     pub fn draw(&self, wo_w: Vec3, u: [f32; 2], flags: u8) -> Option<DrawnSample> {
         let matching = self.num_components(flags);
         if matching == 0 {
@@ -1253,7 +1259,7 @@ impl BsdfRef<'_> {
 
     /// The second half of [`Self::sample_f`] (see [`Self::draw`]; `wo_w` and `flags` as given
     /// there).
-    #[inline]
+    #[inline(always)]
     pub fn settle(&self, wo_w: Vec3, d: DrawnSample, flags: u8) -> Option<BsdfSample> {
         let (ci, matching, wo) = (d.ci as usize, d.matching as usize, d.wo);
         let lobe = self.lobes.get(ci)?;
