@@ -1042,7 +1042,7 @@ impl Bsdf {
         self.view().pdf(wo, wi, ALL)
     }
     /// See [`BsdfRef::sample_f`].
-    #[inline]
+    #[inline(always)]
     pub fn sample_f(&self, wo: Vec3, u: [f32; 2]) -> Option<BsdfSample> {
         self.view().sample_f(wo, u, ALL)
     }
@@ -1206,6 +1206,7 @@ impl BsdfRef<'_> {
 
     /// Sample an incident direction for outgoing `wo_w` with the 2-D sample `u`
     /// (u[0] also chooses the lobe, then is remapped).
+    #[inline(always)]
     pub fn sample_f(&self, wo_w: Vec3, u: [f32; 2], flags: u8) -> Option<BsdfSample> {
         let d = self.draw(wo_w, u, flags)?;
         self.settle(wo_w, d, flags)

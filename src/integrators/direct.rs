@@ -121,6 +121,10 @@ pub fn light_sample_mis(
 
 /// One light chosen by `lights` for a point `p` with normal `n` and one sample of it: the
 /// light, the sample (with a positive density and non-black radiance) and the light's pmf.
+/// Forced inline (as are `Bsdf::sample_f` and its parts): returned through memory, its
+/// tuple's first wide load waited for the field-by-field stores (a store-forwarding stall,
+/// a third of its own samples on the Cornell box's path tracer).
+#[inline(always)]
 pub fn sample_light<'s>(
     scene: &'s Scene,
     lights: &LightSampler,
