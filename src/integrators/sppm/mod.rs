@@ -7,7 +7,9 @@
 //! Deliberate differences from pbrt-v3 (see the README): an escaping camera ray adds
 //! infinite-light emission only at depth 0 or after a specular bounce; the default
 //! `imagewritefrequency` means "after the last iteration only"; float images are 32-bit;
-//! photon paths apply the adjoint shading-normal correction of §7.
+//! photon paths apply the adjoint shading-normal correction of §7; a visible point whose BSDF
+//! sample could carry at most 10⁻³ of a light's direct light samples that light alone
+//! (`direct::bsdf_sampling_negligible`).
 
 pub mod camera_pass;
 pub mod driver;
