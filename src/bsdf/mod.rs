@@ -635,13 +635,14 @@ impl Lobe {
         }
     }
 
-    /// An upper bound of [`Self::pdf`]`(wo, wi)` over every `wi` (infinite for the lobes
+    /// An upper bound of [`Self::pdf`]`(wo, wi)` over every `wi`, for a local `wo` with
+    /// `|cos θo| = abs_cos_o`, all of `wo` it depends on (infinite for the lobes
     /// without one: transmission through a rough interface, where refraction concentrates
     /// the density, and the composite models). A glossy lobe samples visible normals, whose
     /// density is `D(ωh) G1(ωo) / (4 |cos θo|)` (see [`TrowbridgeReitz::pdf_of_d`]), at most
     /// `D_max / (4 |cos θo|)`.
-    pub fn pdf_bound(&self, wo: Vec3) -> f32 {
-        let glossy = |distrib: &TrowbridgeReitz| distrib.d_max() / (4.0 * abs_cos_theta(wo));
+    pub fn pdf_bound(&self, abs_cos_o: f32) -> f32 {
+        let glossy = |distrib: &TrowbridgeReitz| distrib.d_max() / (4.0 * abs_cos_o);
         match self {
             Lobe::Lambertian { .. }
             | Lobe::OrenNayar { .. }
@@ -1173,11 +1174,12 @@ impl BsdfRef<'_> {
     /// matching lobes' bounds ([`Lobe::pdf_bound`]), since the density is their mean; 0
     /// when no lobe matches.
     pub fn pdf_bound(&self, wo_w: Vec3, flags: u8) -> f32 {
-        let wo = self.geo.frame.to_local(wo_w);
+        // The local cos θo alone (what `to_local(wo_w).z` is), not the whole change of frame.
+        let abs_cos_o = wo_w.dot(self.geo.frame.z).abs();
         self.lobes
             .iter()
             .filter(|l| l.matches(flags))
-            .map(|l| l.pdf_bound(wo))
+            .map(|l| l.pdf_bound(abs_cos_o))
             .fold(0.0, f32::max)
     }
 
