@@ -12,8 +12,8 @@ pub use bvh::{Bvh, RayBoxes, Width};
 
 use crate::geometry::{Bounds3, Ray, Transform, Vec3};
 use crate::shapes::{
-    intersect_triangle, tri4_intersect, Quadric, RayShear, SurfaceInteraction, Tri4, TriangleMesh,
-    NONE,
+    intersect_triangle, tri4_intersect, Quadric, RayShear, SurfaceInteraction, Tri4, TriSource,
+    TriangleMesh, NONE,
 };
 
 /// Set in a leaf's count when the leaf is a run of [`Tri4`] packets (`child` then indexes
@@ -83,10 +83,6 @@ pub struct PrimSet {
     info: Vec<PrimInfo>,
     /// leaves of two or more plain triangles, four to a packet
     tri4: Vec<Tri4>,
-    /// the vertex indices of each primitive that is a triangle, in its mesh (in `info`'s
-    /// order; zero for other primitives): a hit prefetches its entry with its info, and its
-    /// interaction reads them here, so that it waits for no index buffer before the vertices
-    tri_idx: Vec<[u32; 3]>,
 }
 
 /// A curve segment with its placement.
@@ -196,6 +192,10 @@ pub struct Geometry {
     bounds: Bounds3,
     /// float textures of alpha masks (a copy of the scene's table, when any mask exists)
     pub alpha_textures: Option<Box<crate::textures::Textures>>,
+    /// for every mesh: the material and medium interface that all its top-level triangles
+    /// share, when they do and none emits light (the interaction of a hit on one then
+    /// needs no primitive info, whose fetch would stall it)
+    mesh_surface: Vec<Option<[u32; 2]>>,
     /// children per BVH traversal node for the sets built from now on (None: the widest
     /// this processor traverses; benchmarks and tests set it to compare the widths)
     pub node_width: Option<Width>,
@@ -212,6 +212,22 @@ pub struct Hit {
     pub prim: u32,
     /// instance index, or [`NONE`] for the top level
     pub instance: u32,
+    /// triangles: the mesh and vertex indices ([`TriSource::NONE`] for other shapes)
+    pub source: TriSource,
+    /// triangles: the vertex positions (in the space of the set that was hit)
+    pub p: [Vec3; 3],
+}
+
+impl Hit {
+    /// No hit yet.
+    const NONE: Hit = Hit {
+        t: 0.0,
+        b: [0.0; 3],
+        prim: 0,
+        instance: NONE,
+        source: TriSource::NONE,
+        p: [Vec3::ZERO; 3],
+    };
 }
 
 /// Statistics of the built acceleration structure.
@@ -240,15 +256,6 @@ impl PrimSet {
         let (bvh, order) = Bvh::build_wide(&bounds, &packable, width);
         let info: Vec<PrimInfo> = order.iter().map(|&i| prims[i as usize].0).collect();
         drop(prims);
-        let tri_idx = info
-            .iter()
-            .map(|pi| match pi.shape {
-                ShapeRef::Triangle { mesh, tri } => geometry.meshes[mesh as usize]
-                    .tri(tri as usize)
-                    .map(|v| v as u32),
-                _ => [0; 3],
-            })
-            .collect();
         let mut bvh = bvh;
         let packs = |first: u32, count: u32| {
             let all = (first..first + count).all(|i| match info[i as usize].shape {
@@ -273,15 +280,16 @@ impl PrimSet {
             }
             *child = tri4.len() as u32;
             *count = PACKET_LEAF | n as u32;
-            tri4.extend(tris.chunks(4).map(Tri4::pack));
+            tri4.extend(tris.chunks(4).map(|lanes| {
+                let mut pk = Tri4::pack(lanes);
+                for (source, (_, i)) in pk.source.iter_mut().zip(lanes) {
+                    *source = tri_source(geometry, &info[*i as usize]);
+                }
+                pk
+            }));
         }
         debug_assert_eq!(tri4.len(), n_packets);
-        PrimSet {
-            bvh,
-            info,
-            tri4,
-            tri_idx,
-        }
+        PrimSet { bvh, info, tri4 }
     }
 
     /// Bounds.
@@ -311,6 +319,37 @@ impl PrimSet {
     /// True when empty.
     pub fn is_empty(&self) -> bool {
         self.info.is_empty()
+    }
+}
+
+/// For every mesh, the material and medium interface shared by all its triangles among
+/// `info`, when they share them and none is an area light.
+fn mesh_surfaces(meshes: usize, info: &[PrimInfo]) -> Vec<Option<[u32; 2]>> {
+    // None: no triangle seen yet; Some(None): they differ, or one emits.
+    let mut seen: Vec<Option<Option<[u32; 2]>>> = vec![None; meshes];
+    for pi in info {
+        let ShapeRef::Triangle { mesh, .. } = pi.shape else {
+            continue;
+        };
+        let this = (pi.area_light == NONE).then_some([pi.material, pi.medium]);
+        let e = &mut seen[mesh as usize];
+        *e = match *e {
+            None => Some(this),
+            Some(prev) if prev == this => Some(prev),
+            Some(_) => Some(None),
+        };
+    }
+    seen.into_iter().map(Option::flatten).collect()
+}
+
+/// The mesh and vertex indices of a triangle primitive (zero for others).
+fn tri_source(g: &Geometry, info: &PrimInfo) -> TriSource {
+    match info.shape {
+        ShapeRef::Triangle { mesh, tri } => TriSource {
+            mesh,
+            vtx: g.meshes[mesh as usize].tri(tri as usize).map(|v| v as u32),
+        },
+        _ => TriSource::NONE,
     }
 }
 
@@ -379,16 +418,21 @@ impl bvh::ClosestLeaf for HitLeaf<'_> {
                         intersect_triangle(ray.o, sh, *t_max, p0, p1, p2)
                     };
                     if let Some((t, b0, b1, b2)) = res {
-                        // The interaction reads the hit's info next: its fetch can overlap
-                        // the rest of the traversal.
-                        stack::prefetch(set.info.as_ptr().wrapping_add(pk.prim[j] as usize));
-                        stack::prefetch(set.tri_idx.as_ptr().wrapping_add(pk.prim[j] as usize));
+                        // The interaction reads the hit's vertex data (and info, unless its
+                        // mesh's surface is known) next: their fetch can overlap the rest
+                        // of the traversal.
+                        if !self.geometry.known_surface(pk.source[j].mesh, instance) {
+                            stack::prefetch(set.info.as_ptr().wrapping_add(pk.prim[j] as usize));
+                        }
+                        self.geometry.prefetch_shading(pk.source[j]);
                         *t_max = t;
                         *self.hit = Hit {
                             t,
                             b: [b0, b1, b2],
                             prim: pk.prim[j],
                             instance,
+                            source: pk.source[j],
+                            p: pk.triangle(j),
                         };
                         found = true;
                     }
@@ -459,6 +503,7 @@ impl Geometry {
             .collect();
         self.top = PrimSet::build(with_bounds, self);
         self.bounds = self.top.bounds();
+        self.mesh_surface = mesh_surfaces(self.meshes.len(), &self.top.info);
     }
 
     /// Bounds of the scene.
@@ -478,6 +523,40 @@ impl Geometry {
                     .sum::<usize>(),
             triangles: self.meshes.iter().map(|m| m.len()).sum(),
         }
+    }
+
+    /// Prefetches the normals and texture coordinates of a triangle's vertices (which its
+    /// interaction reads), where its mesh has them.
+    #[inline(always)]
+    fn prefetch_shading(&self, s: TriSource) {
+        let Some(m) = self.meshes.get(s.mesh as usize) else {
+            return;
+        };
+        if let Some(n) = &m.n {
+            for v in s.vtx {
+                stack::prefetch(n.as_ptr().wrapping_add(v as usize));
+            }
+        }
+        if let Some(uv) = &m.uv {
+            for v in s.vtx {
+                stack::prefetch(uv.as_ptr().wrapping_add(v as usize));
+            }
+        }
+    }
+
+    /// The material and medium interface of every triangle of mesh `mesh` at the top level
+    /// (`instance` [`NONE`]), when [`Geometry::mesh_surface`] knows them.
+    #[inline(always)]
+    fn surface_of(&self, mesh: u32, instance: u32) -> Option<[u32; 2]> {
+        if instance != NONE {
+            return None;
+        }
+        *self.mesh_surface.get(mesh as usize)?
+    }
+
+    #[inline(always)]
+    fn known_surface(&self, mesh: u32, instance: u32) -> bool {
+        self.surface_of(mesh, instance).is_some()
     }
 
     /// Primitive info of a hit.
@@ -543,6 +622,11 @@ impl Geometry {
                     b: [b0, b1, b2],
                     prim: i,
                     instance,
+                    source: TriSource {
+                        mesh,
+                        vtx: m.tri(tri as usize).map(|v| v as u32),
+                    },
+                    p: [p0, p1, p2],
                 };
                 true
             }
@@ -552,9 +636,9 @@ impl Geometry {
                     *t_max = t;
                     *hit = Hit {
                         t,
-                        b: [0.0; 3],
                         prim: i,
                         instance,
+                        ..Hit::NONE
                     };
                     true
                 } else {
@@ -567,9 +651,9 @@ impl Geometry {
                     *t_max = h.t;
                     *hit = Hit {
                         t: h.t,
-                        b: [0.0; 3],
                         prim: i,
                         instance,
+                        ..Hit::NONE
                     };
                     true
                 } else {
@@ -608,12 +692,7 @@ impl Geometry {
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let mut t_max = ray.t_max;
-        let mut hit = Hit {
-            t: 0.0,
-            b: [0.0; 3],
-            prim: 0,
-            instance: NONE,
-        };
+        let mut hit = Hit::NONE;
         if self.intersect_set(&self.top, ray, &mut t_max, &mut hit, NONE) {
             Some(hit)
         } else {
@@ -686,14 +765,20 @@ impl Geometry {
 
     /// The full surface interaction of a hit (material and light indices filled in).
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+        if let Some([material, medium]) = self.surface_of(hit.source.mesh, hit.instance) {
+            // The common case, returned as built (see `TriangleMesh::interaction_of`).
+            let m = &self.meshes[hit.source.mesh as usize];
+            let tri = hit.source.vtx.map(|v| v as usize);
+            let prim = [material, NONE, medium];
+            return m.interaction_at(tri, hit.p, ray, hit.t, hit.b, prim);
+        }
         let info = *self.hit_info(hit);
         if let (ShapeRef::Triangle { mesh, .. }, NONE) = (info.shape, hit.instance) {
             // The common case, returned as built (see `TriangleMesh::interaction_of`).
             let prim = [info.material, info.area_light, info.medium];
             let m = &self.meshes[mesh as usize];
-            let tri = self.top.tri_idx[hit.prim as usize].map(|v| v as usize);
-            let p = tri.map(|v| m.p[v]);
-            return m.interaction_at(tri, p, ray, hit.t, hit.b, prim);
+            let tri = hit.source.vtx.map(|v| v as usize);
+            return m.interaction_at(tri, hit.p, ray, hit.t, hit.b, prim);
         }
         let (local_ray, inst) = if hit.instance == NONE {
             (*ray, None)
@@ -785,8 +870,20 @@ mod tests {
     use crate::geometry::vec3;
     use crate::sampling::{uniform_sample_sphere, Rng};
 
-    /// A soup of random triangles (many packed four to a leaf) and a large floor.
+    /// A soup of random triangles (many packed four to a leaf) and a large floor, all of one
+    /// material.
     fn soup(width: Width) -> Geometry {
+        soup_with(width, |tri| PrimInfo {
+            shape: ShapeRef::Triangle { mesh: 0, tri },
+            material: 0,
+            area_light: NONE,
+            alpha: NONE,
+            medium: 0,
+        })
+    }
+
+    /// [`soup`] with each triangle's primitive info given by `info`.
+    fn soup_with(width: Width, info: impl Fn(u32) -> PrimInfo) -> Geometry {
         let mut rng = Rng::new(5);
         let mut p = Vec::new();
         let mut indices = Vec::new();
@@ -824,18 +921,69 @@ mod tests {
             uv: Some(uv),
             ..Default::default()
         });
-        geo.finish(
-            (0..n as u32)
-                .map(|tri| PrimInfo {
-                    shape: ShapeRef::Triangle { mesh: 0, tri },
-                    material: 0,
-                    area_light: NONE,
-                    alpha: NONE,
-                    medium: 0,
-                })
-                .collect(),
-        );
+        geo.finish((0..n as u32).map(info).collect());
         geo
+    }
+
+    #[test]
+    fn a_mesh_surface_is_known_only_when_all_its_triangles_share_it() {
+        let tri = |mesh, material, area_light, medium| PrimInfo {
+            shape: ShapeRef::Triangle { mesh, tri: 0 },
+            material,
+            area_light,
+            alpha: NONE,
+            medium,
+        };
+        let quadric = PrimInfo {
+            shape: ShapeRef::Quadric(0),
+            ..tri(0, 9, NONE, 9)
+        };
+        let info = [
+            tri(0, 1, NONE, 2),
+            quadric,
+            tri(0, 1, NONE, 2),
+            tri(1, 1, NONE, 2),
+            tri(1, 3, NONE, 2),
+            tri(2, 1, NONE, 2),
+            tri(2, 1, NONE, 5),
+            tri(3, 1, 7, 2),
+        ];
+        assert_eq!(
+            mesh_surfaces(5, &info),
+            vec![Some([1, 2]), None, None, None, None]
+        );
+    }
+
+    #[test]
+    fn interactions_take_material_and_light_from_each_primitive_where_they_differ() {
+        // Three materials, two media and some emitters among one mesh's triangles: the
+        // interaction must read every hit's own primitive info.
+        let info = |tri: u32| PrimInfo {
+            shape: ShapeRef::Triangle { mesh: 0, tri },
+            material: tri % 3,
+            area_light: if tri % 5 == 0 { tri } else { NONE },
+            alpha: NONE,
+            medium: tri % 2,
+        };
+        let geo = soup_with(Width::best(), info);
+        assert_eq!(geo.mesh_surface, vec![None]);
+        let mut rng = Rng::new(3);
+        let mut hits = 0;
+        for _ in 0..2000 {
+            let o = vec3(rng.uniform(), rng.uniform(), rng.uniform()) * 12.0 - vec3(1.0, 1.0, 1.0);
+            let ray = Ray::new(o, uniform_sample_sphere(rng.uniform2()), f32::INFINITY);
+            let Some(h) = geo.intersect(&ray) else {
+                continue;
+            };
+            let pi = *geo.hit_info(&h);
+            let si = geo.interaction(&ray, &h);
+            assert_eq!(
+                [si.material, si.area_light, si.medium_interface],
+                [pi.material, pi.area_light, pi.medium]
+            );
+            hits += 1;
+        }
+        assert!(hits > 500, "{hits}");
     }
 
     #[test]
@@ -844,6 +992,7 @@ mod tests {
         for width in [Width::Four, Width::best()] {
             let geo = soup(width);
             assert_eq!(geo.top.bvh.width(), width);
+            assert_eq!(geo.mesh_surface, vec![Some([0, 0])]);
             hits_match_brute_force(&geo);
         }
     }

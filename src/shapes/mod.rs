@@ -12,4 +12,6 @@ mod triangle;
 
 pub use interaction::{SurfaceInteraction, NONE};
 pub use quadric::{Quadric, QuadricKind, ShapeSample};
-pub use triangle::{intersect_triangle, tri4_intersect, RayShear, Tri4, Tri4Hits, TriangleMesh};
+pub use triangle::{
+    intersect_triangle, tri4_intersect, RayShear, Tri4, Tri4Hits, TriSource, TriangleMesh,
+};

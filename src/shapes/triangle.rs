@@ -417,6 +417,27 @@ pub struct Tri4 {
     pub lanes: u32,
     /// the caller's index of each lane's triangle
     pub prim: [u32; 4],
+    /// each lane's mesh and vertex indices in it (set by the caller; [`Tri4::pack`] leaves
+    /// them zero): a hit takes them from here, so that its interaction waits for no index
+    /// lookup, and can prefetch the vertices' normals and texture coordinates at once
+    pub source: [TriSource; 4],
+}
+
+/// Where a packed triangle's vertex data lives: its mesh and its vertex indices there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TriSource {
+    /// mesh index ([`NONE`]: not a triangle)
+    pub mesh: u32,
+    /// vertex indices in the mesh
+    pub vtx: [u32; 3],
+}
+
+impl TriSource {
+    /// Not a triangle.
+    pub const NONE: TriSource = TriSource {
+        mesh: NONE,
+        vtx: [0; 3],
+    };
 }
 
 impl Tri4 {
@@ -427,6 +448,7 @@ impl Tri4 {
             v: [[[0.0; 4]; 3]; 3],
             lanes: 0,
             prim: [0; 4],
+            source: [TriSource::NONE; 4],
         };
         for (j, (p, i)) in tris.iter().enumerate().take(4) {
             for (k, pk) in p.iter().enumerate() {
