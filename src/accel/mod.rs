@@ -961,7 +961,7 @@ mod tests {
         let info = |tri: u32| PrimInfo {
             shape: ShapeRef::Triangle { mesh: 0, tri },
             material: tri % 3,
-            area_light: if tri % 5 == 0 { tri } else { NONE },
+            area_light: if tri.is_multiple_of(5) { tri } else { NONE },
             alpha: NONE,
             medium: tri % 2,
         };

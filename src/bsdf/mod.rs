@@ -692,6 +692,11 @@ impl Lobe {
     /// comes with the direction; pending for the others, whose value and density
     /// [`Self::settle`] computes (so that a caller can first see whether the direction
     /// matters at all).
+    ///
+    /// Forced inline (into [`BsdfRef::draw`]): returned through memory, the caller's copy of
+    /// the draw read back in wider pieces than this wrote it, a store-forwarding stall per
+    /// sample (an eighth of the path tracer's own samples on the Cornell box).
+    #[inline(always)]
     fn draw(&self, wo: Vec3, u: [f32; 2], mode: TransportMode) -> Option<Draw> {
         if let Some(m) = self.ext_model(mode) {
             return m.sample(wo, u).map(Draw::Done);

@@ -14,7 +14,7 @@
 use super::direct::{bsdf_at, found_emission, light_sample_mis, DirectStrategy, PrevVertex};
 use crate::bsdf::{Bsdf, TransportMode, SPECULAR, TRANSMISSION};
 use crate::filters::FilterSampler;
-use crate::geometry::vec2;
+use crate::geometry::{vec2, Vec3};
 use crate::integrators::sppm::{RenderError, RenderOptions, RenderReport, TiledPixels};
 use crate::lights::sampler::LightSampler;
 use crate::sampling::samplers::Sampler;
@@ -102,7 +102,16 @@ fn li_in(
 ) -> Rgb {
     let mut l = Rgb::BLACK;
     let mut beta = Rgb::WHITE;
-    let mut prev: Option<PrevVertex> = None;
+    // The last scattering vertex, meaningful while `after_scattering` (not an `Option`:
+    // building one had the vertex assembled in a temporary and copied in wider pieces than
+    // it was written, a store-forwarding stall per bounce, 5 % of this function's samples
+    // on the Cornell box).
+    let mut prev = PrevVertex {
+        p: Vec3::ZERO,
+        n: Vec3::ZERO,
+        pdf: 0.0,
+    };
+    let mut after_scattering = false;
     let mut eta_scale = 1.0f32;
     let mut bounces = 0u32;
     let mut crossings = 0u32;
@@ -115,7 +124,7 @@ fn li_in(
                 settings.direct,
                 &ray,
                 hit.as_ref(),
-                prev.as_ref(),
+                after_scattering.then_some(&prev),
             );
         let Some(si) = hit.as_ref() else { break };
         if bounces >= settings.max_depth {
@@ -164,11 +173,11 @@ fn li_in(
             break;
         }
         beta = beta * bs.f * (bs.wi.abs_dot(bsdf.geo.frame.z) / bs.pdf);
-        prev = (!bs.is_specular()).then_some(PrevVertex {
-            p: si.p,
-            n: bsdf.geo.frame.z,
-            pdf: bs.pdf,
-        });
+        // Field by field, straight into `prev` (a whole struct went through a temporary).
+        prev.p = si.p;
+        prev.n = bsdf.geo.frame.z;
+        prev.pdf = bs.pdf;
+        after_scattering = !bs.is_specular();
         if bs.flags & SPECULAR != 0 && bs.flags & TRANSMISSION != 0 {
             let eta = bsdf.eta;
             eta_scale *= if wo.dot(si.n) > 0.0 {
@@ -191,7 +200,8 @@ fn li_in(
             };
             l += beta * exit.direct;
             beta *= exit.beta;
-            prev = Some(exit.prev);
+            prev = exit.prev;
+            after_scattering = true;
             ray = exit.ray;
         }
         let rr_beta = beta * eta_scale;
