@@ -201,16 +201,19 @@ impl TriangleMesh {
                 dndv = (dn1 * -duv12.x + dn2 * duv02.x) * inv;
             }
         }
+        // The first shading tangent's direction, not yet unit: `ts` below is normalised
+        // anyway and `ss` rebuilt from it, so normalising it here would only lengthen the
+        // chain of dependent square roots and divisions that the hit waits on.
         let mut ss = match &self.s {
             Some(s) => {
                 let v = s[ia] * b[0] + s[ib] * b[1] + s[ic] * b[2];
                 if v.length_squared() > 0.0 {
-                    v.normalize()
+                    v
                 } else {
-                    dpdu.normalize()
+                    dpdu
                 }
             }
-            None => dpdu.normalize(),
+            None => dpdu,
         };
         let ts = ss.cross_fast(ns);
         let ts = if ts.length_squared() > 0.0 {
