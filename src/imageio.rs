@@ -16,8 +16,9 @@
 //!   rounded as `floor(v * 255 + 0.5)`. NaN becomes 0, `+inf` 255. The file carries an `sRGB`
 //!   chunk.
 //!
-//! Writing is atomic: the file is encoded fully in memory, written to a temporary file in the
-//! target's directory, then renamed over the target.
+//! Writing is atomic: the file is written to a temporary file in the target's directory (an
+//! OpenEXR file block by block as it is compressed, the others encoded in memory first), then
+//! renamed over the target.
 //!
 //! # Reading
 //!
@@ -220,7 +221,8 @@ static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// Writes `img` to `path` in the format its extension names (see [`format_for_path`]).
 ///
-/// Writes atomically: the image is encoded fully in memory, written to a temporary file
+/// Writes atomically: the image is encoded (OpenEXR blocks streamed as they are compressed,
+/// other formats fully in memory) into a temporary file
 /// `.<name>.tmp-<pid>-<counter>` in the target's directory, flushed to disk with `fsync`,
 /// then renamed over the target. On any error the target is left untouched and the temporary
 /// file is removed. A target that already exists is replaced, so its permissions and any
@@ -232,19 +234,25 @@ pub fn write_image(path: &Path, img: &RgbImage) -> Result<(), ImageError> {
 /// [`write_image`] of borrowed pixels.
 pub fn write_view(path: &Path, img: ImageView<'_>) -> Result<(), ImageError> {
     let format = format_for_path(path)?;
-    let bytes = encode_view(format, img).map_err(|e| {
-        ImageError::new(format!(
-            "cannot write image '{}': {}",
-            path.display(),
-            e.message
-        ))
-    })?;
-    write_atomically(path, &bytes).map_err(|message| {
+    let failed = |message: String| {
         ImageError::new(format!(
             "cannot write image '{}': {message}",
             path.display()
         ))
-    })
+    };
+    if format == ImageFormat::Exr {
+        // Streamed into the temporary file as its blocks are compressed: the compressed
+        // file is never held in memory beside the image.
+        check_dimensions(img).map_err(failed)?;
+        return write_atomically_with(path, |file| {
+            let mut out = std::io::BufWriter::new(file);
+            exr_writer::write(img, &mut out)?;
+            out.flush().map_err(|e| e.to_string())
+        })
+        .map_err(failed);
+    }
+    let bytes = encode_view(format, img).map_err(|e| failed(e.message))?;
+    write_atomically(path, &bytes).map_err(failed)
 }
 
 /// Writes any file atomically (temporary file beside it, then rename), as [`write_image`] does.
@@ -254,6 +262,18 @@ pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
 
 /// Writes `bytes` to a fresh temporary file beside `path`, then renames it over `path`.
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    write_atomically_with(path, |file| {
+        file.write_all(bytes).map_err(|e| e.to_string())
+    })
+}
+
+/// Creates a fresh temporary file beside `path`, lets `write` fill it, flushes it to disk
+/// and renames it over `path`; on any error the temporary file is removed and `path` left
+/// as it was.
+fn write_atomically_with(
+    path: &Path,
+    write: impl FnOnce(&mut fs::File) -> Result<(), String>,
+) -> Result<(), String> {
     let file_name = path
         .file_name()
         .ok_or_else(|| "the path does not name a file".to_string())?;
@@ -279,9 +299,8 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
                 temp_path.display()
             )
         })?;
-    let written = file
-        .write_all(bytes)
-        .and_then(|()| file.sync_all())
+    let written = write(&mut file)
+        .and_then(|()| file.sync_all().map_err(|e| e.to_string()))
         .map_err(|e| format!("cannot write temporary file '{}': {e}", temp_path.display()));
     drop(file);
     let result = written.and_then(|()| {
@@ -1122,6 +1141,34 @@ mod tests {
             assert!(!loaded.eight_bit);
             assert_eq!(loaded.image, img);
         }
+    }
+
+    #[test]
+    fn exr_streamed_to_its_file_in_groups_of_blocks_reads_back_exactly() {
+        // On one thread the file goes out 4 blocks at a time: 200 lines are 13 blocks, so
+        // four groups, the last of one short block; the offset table is filled in last.
+        let dir = TestDir::new("exr-stream");
+        let path = dir.path("streamed.exr");
+        let (w, h) = (37, 200);
+        let mut img = distinct_image(w, h);
+        // Smooth rows above, noisy ones below (blocks of very different sizes).
+        for (i, p) in img.pixels.iter_mut().enumerate() {
+            let n = (i as u32).wrapping_mul(2_654_435_761) >> 8;
+            *p = if i / w < 100 {
+                [(i % w) as f32, 1.0, 2.0]
+            } else {
+                [n as f32 * 1.37e-3, n as f32, -(n as f32)]
+            };
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        pool.install(|| write_image(&path, &img)).unwrap();
+        let bytes = fs::read(&path).unwrap();
+        assert_eq!(bytes, encode_image(ImageFormat::Exr, &img).unwrap());
+        assert_eq!(read_image(&path).unwrap().image, img);
+        assert_eq!(dir.entries(), ["streamed.exr"]);
     }
 
     #[test]

@@ -11,6 +11,8 @@
 //! OpenEXR library reads the files (checked with pbrt-v3's `imgtool diff` against the same
 //! render written as PFM: identical).
 
+use std::io::{Seek, SeekFrom, Write};
+
 use rayon::prelude::*;
 
 use super::ImageView;
@@ -30,6 +32,22 @@ const DEFLATE_LEVEL: i32 = 1;
 /// The complete file for `img`, whose dimensions the caller has checked (non-zero, matching
 /// its pixels).
 pub(super) fn encode(img: ImageView<'_>) -> Result<Vec<u8>, String> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    write(img, &mut out)?;
+    Ok(out.into_inner())
+}
+
+/// Blocks compressed at once by [`write`], per thread: enough to keep every thread busy,
+/// few enough that the blocks in flight are a small part of the image (on 2 threads, 8
+/// blocks of a 700-pixel-wide image: 1.1 MB raw, against 5.9 MB for all of a 700×700 one).
+const BLOCKS_PER_THREAD: usize = 4;
+
+/// Writes the file for `img` (dimensions checked by the caller) to `out`, which must be
+/// positioned at its start: the header, a zeroed offset table, then the blocks as they are
+/// compressed, [`BLOCKS_PER_THREAD`] per thread at a time on all threads, and last the offset
+/// table filled in (by seeking back). Only the group in flight is held in memory, not the
+/// whole compressed file beside the image.
+pub(super) fn write<W: Write + Seek>(img: ImageView<'_>, out: &mut W) -> Result<(), String> {
     let (width, height) = (img.width, img.height);
     let max = i32::MAX as usize;
     if width > max || height > max {
@@ -37,23 +55,37 @@ pub(super) fn encode(img: ImageView<'_>) -> Result<Vec<u8>, String> {
             "image dimensions {width}x{height} exceed OpenEXR's limit of {max} per side"
         ));
     }
-    let blocks: Vec<Vec<u8>> = (0..height.div_ceil(LINES_PER_BLOCK))
-        .into_par_iter()
-        .map(|b| block(img, b * LINES_PER_BLOCK))
-        .collect();
-    let mut out = header(width as i32, height as i32);
-    // The offset table, then the blocks: each is its first line, its size and its bytes.
-    let mut offset = (out.len() + 8 * blocks.len()) as u64;
-    for b in &blocks {
-        out.extend_from_slice(&offset.to_le_bytes());
-        offset += 8 + b.len() as u64;
+    let io = |e: std::io::Error| e.to_string();
+    let count = height.div_ceil(LINES_PER_BLOCK);
+    let head = header(width as i32, height as i32);
+    out.write_all(&head).map_err(io)?;
+    out.write_all(&vec![0u8; 8 * count]).map_err(io)?;
+    // The offset table, filled in as the blocks go out: each is its first line, its size
+    // and its bytes.
+    let mut table = Vec::with_capacity(8 * count);
+    let mut offset = (head.len() + 8 * count) as u64;
+    let in_flight = BLOCKS_PER_THREAD * rayon::current_num_threads().max(1);
+    let mut first = 0;
+    while first < count {
+        let last = (first + in_flight).min(count);
+        let blocks: Vec<Vec<u8>> = (first..last)
+            .into_par_iter()
+            .map(|b| block(img, b * LINES_PER_BLOCK))
+            .collect();
+        for (i, b) in (first..last).zip(&blocks) {
+            table.extend_from_slice(&offset.to_le_bytes());
+            offset += 8 + b.len() as u64;
+            out.write_all(&((i * LINES_PER_BLOCK) as i32).to_le_bytes())
+                .and_then(|()| out.write_all(&(b.len() as i32).to_le_bytes()))
+                .and_then(|()| out.write_all(b))
+                .map_err(io)?;
+        }
+        first = last;
     }
-    for (i, b) in blocks.iter().enumerate() {
-        out.extend_from_slice(&((i * LINES_PER_BLOCK) as i32).to_le_bytes());
-        out.extend_from_slice(&(b.len() as i32).to_le_bytes());
-        out.extend_from_slice(b);
-    }
-    Ok(out)
+    out.seek(SeekFrom::Start(head.len() as u64))
+        .and_then(|_| out.write_all(&table))
+        .and_then(|()| out.seek(SeekFrom::End(0)).map(|_| ()))
+        .map_err(io)
 }
 
 /// Magic number, version 2 (single-part scanlines) and the header's attributes, in the
