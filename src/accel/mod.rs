@@ -345,10 +345,7 @@ fn mesh_surfaces(meshes: usize, info: &[PrimInfo]) -> Vec<Option<[u32; 2]>> {
 /// The mesh and vertex indices of a triangle primitive (zero for others).
 fn tri_source(g: &Geometry, info: &PrimInfo) -> TriSource {
     match info.shape {
-        ShapeRef::Triangle { mesh, tri } => TriSource {
-            mesh,
-            vtx: g.meshes[mesh as usize].tri(tri as usize).map(|v| v as u32),
-        },
+        ShapeRef::Triangle { mesh, tri } => TriSource::of(mesh, &g.meshes[mesh as usize], tri),
         _ => TriSource::NONE,
     }
 }
@@ -421,7 +418,11 @@ impl bvh::ClosestLeaf for HitLeaf<'_> {
                         // The interaction reads the hit's vertex data (and info, unless its
                         // mesh's surface is known) next: their fetch can overlap the rest
                         // of the traversal.
-                        if !self.geometry.known_surface(pk.source[j].mesh, instance) {
+                        if self
+                            .geometry
+                            .surface_of(pk.source[j].mesh, instance)
+                            .is_none()
+                        {
                             stack::prefetch(set.info.as_ptr().wrapping_add(pk.prim[j] as usize));
                         }
                         self.geometry.prefetch_shading(pk.source[j]);
@@ -554,11 +555,6 @@ impl Geometry {
         *self.mesh_surface.get(mesh as usize)?
     }
 
-    #[inline(always)]
-    fn known_surface(&self, mesh: u32, instance: u32) -> bool {
-        self.surface_of(mesh, instance).is_some()
-    }
-
     /// Primitive info of a hit.
     #[inline]
     pub fn hit_info(&self, hit: &Hit) -> &PrimInfo {
@@ -622,10 +618,7 @@ impl Geometry {
                     b: [b0, b1, b2],
                     prim: i,
                     instance,
-                    source: TriSource {
-                        mesh,
-                        vtx: m.tri(tri as usize).map(|v| v as u32),
-                    },
+                    source: TriSource::of(mesh, m, tri),
                     p: [p0, p1, p2],
                 };
                 true
@@ -765,21 +758,22 @@ impl Geometry {
 
     /// The full surface interaction of a hit (material and light indices filled in).
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
-        if let Some([material, medium]) = self.surface_of(hit.source.mesh, hit.instance) {
-            // The common case, returned as built (see `TriangleMesh::interaction_of`).
+        if hit.instance == NONE && hit.source.mesh != NONE {
+            // A top-level triangle, the common case, returned as built (see
+            // `TriangleMesh::interaction_of`); its primitive info is read only where its
+            // mesh's surface is not known.
+            let prim = match self.surface_of(hit.source.mesh, NONE) {
+                Some([material, medium]) => [material, NONE, medium],
+                None => {
+                    let info = self.hit_info(hit);
+                    [info.material, info.area_light, info.medium]
+                }
+            };
             let m = &self.meshes[hit.source.mesh as usize];
             let tri = hit.source.vtx.map(|v| v as usize);
-            let prim = [material, NONE, medium];
             return m.interaction_at(tri, hit.p, ray, hit.t, hit.b, prim);
         }
         let info = *self.hit_info(hit);
-        if let (ShapeRef::Triangle { mesh, .. }, NONE) = (info.shape, hit.instance) {
-            // The common case, returned as built (see `TriangleMesh::interaction_of`).
-            let prim = [info.material, info.area_light, info.medium];
-            let m = &self.meshes[mesh as usize];
-            let tri = hit.source.vtx.map(|v| v as usize);
-            return m.interaction_at(tri, hit.p, ray, hit.t, hit.b, prim);
-        }
         let (local_ray, inst) = if hit.instance == NONE {
             (*ray, None)
         } else {

@@ -84,7 +84,6 @@ pub(super) fn write<W: Write + Seek>(img: ImageView<'_>, out: &mut W) -> Result<
     }
     out.seek(SeekFrom::Start(head.len() as u64))
         .and_then(|_| out.write_all(&table))
-        .and_then(|()| out.seek(SeekFrom::End(0)).map(|_| ()))
         .map_err(io)
 }
 

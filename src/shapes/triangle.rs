@@ -441,6 +441,15 @@ impl TriSource {
         mesh: NONE,
         vtx: [0; 3],
     };
+
+    /// Triangle `tri` of `m`, which is mesh number `mesh`.
+    #[inline(always)]
+    pub fn of(mesh: u32, m: &TriangleMesh, tri: u32) -> TriSource {
+        TriSource {
+            mesh,
+            vtx: m.tri(tri as usize).map(|v| v as u32),
+        }
+    }
 }
 
 impl Tri4 {
