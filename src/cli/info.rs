@@ -4,6 +4,7 @@ use super::args::InfoArgs;
 use super::render::load;
 use super::{EXIT_ERROR, EXIT_OK};
 use crate::integrators::IntegratorSettings;
+use crate::lights::sampler::Groups;
 use crate::lights::{AreaShape, Light};
 use crate::materials::MaterialKind;
 use crate::scene::Scene;
@@ -231,6 +232,14 @@ fn lights(scene: &Scene) -> String {
         counts(&by_kind),
         rgb(total)
     );
+    if let Some(g) = Groups::find(&scene.lights, &scene.geometry) {
+        let _ = writeln!(
+            s,
+            "  direct lighting chooses among {} group{} (pieces of one flat emitter together)",
+            g.len(),
+            if g.len() == 1 { "" } else { "s" }
+        );
+    }
     let tl = total.luminance().max(1e-30);
     for (i, (n, p)) in names.iter().zip(&powers).enumerate().take(LIST) {
         let share = 100.0 * p.luminance() / tl;

@@ -24,9 +24,11 @@ use crate::accel::Geometry;
 use crate::geometry::{Bounds3, Vec3, PI};
 use crate::sampling::{Distribution1D, ONE_MINUS_EPSILON};
 use flat::{Flat, FLAT_MAX};
+pub use group::Groups;
 use quad::Quad;
 
 mod flat;
+mod group;
 mod quad;
 
 /// What a light can deliver, for the light BVH: spatial bounds, a power-like weight and an
@@ -331,13 +333,28 @@ impl LightBvh {
 
     /// Chooses a light for a point `p` with normal `n` using `u`: (light, probability).
     pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32)> {
+        self.choose(p, n, u).map(|(i, pmf, _)| (i, pmf))
+    }
+
+    /// [`Self::sample`], with what is left of `u` after the choice: where it fell inside
+    /// the chosen light's share, rescaled to `[0, 1)` (uniform and independent of the
+    /// choice, for a choice among the pieces of the light).
+    pub fn sample_rest(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32, f32)> {
+        self.choose(p, n, u)
+    }
+
+    /// The choice of [`Self::sample`] and [`Self::sample_rest`].
+    #[inline(always)]
+    fn choose(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32, f32)> {
         let mut u = u;
         let nu = self.unbounded.len();
         if nu > 0 {
             let pu = self.p_unbounded;
             if u < pu * nu as f32 {
-                let k = ((u / pu) as usize).min(nu - 1);
-                return Some((self.unbounded[k] as usize, pu));
+                let x = u / pu;
+                let k = (x as usize).min(nu - 1);
+                let rest = (x - k as f32).clamp(0.0, ONE_MINUS_EPSILON);
+                return Some((self.unbounded[k] as usize, pu, rest));
             }
             u = ((u - pu * nu as f32) / (1.0 - pu * nu as f32)).min(ONE_MINUS_EPSILON);
         }
@@ -347,8 +364,8 @@ impl LightBvh {
             if !Flat::chooses_with(total) {
                 return None;
             }
-            let k = f.choose(&v, total, u);
-            return Some((f.light(k) as usize, pmf * (v[k] / total)));
+            let (k, rest) = f.choose(&v, total, u);
+            return Some((f.light(k) as usize, pmf * (v[k] / total), rest));
         }
         if self.nodes.is_empty() {
             return None;
@@ -356,7 +373,7 @@ impl LightBvh {
         self.walk(u, pmf, |k| self.pair(k, p, n))
     }
 
-    /// The walk of [`Self::sample`] from the root with what is left of `u` and of the
+    /// The walk of [`Self::choose`] from the root with what is left of `u` and of the
     /// probability, taking each node's children's importance from `pair(node.pair)`.
     #[inline(always)]
     fn walk(
@@ -364,12 +381,12 @@ impl LightBvh {
         mut u: f32,
         mut pmf: f32,
         pair: impl Fn(usize) -> (f32, f32),
-    ) -> Option<(usize, f32)> {
+    ) -> Option<(usize, f32, f32)> {
         let mut at = 0usize;
         loop {
             let node = self.nodes.get(at)?;
             if node.leaf() {
-                return Some((node.index as usize, pmf));
+                return Some((node.index as usize, pmf, u));
             }
             let (c0, c1) = (at + 1, node.index as usize);
             let (i0, i1) = pair(node.pair as usize);
@@ -572,15 +589,18 @@ pub enum LightSampler {
     /// the light BVH, mixed with the power distribution (weight `1 − w`) as a defence
     /// against importance that ignores visibility
     Bvh {
-        /// the tree
+        /// the tree, over the groups when there are some (else over the lights)
         tree: LightBvh,
-        /// the power distribution
+        /// the power distribution (of the groups when there are some)
         power: Distribution1D,
         /// the tree's weight
         w: f32,
-        /// With exactly one light, the (light, probability) that every point chooses, found
-        /// once by the general walk (see [`LightSampler::bvh`]).
+        /// With exactly one light or group, the (light or group, probability) that every
+        /// point chooses, found once by the general walk (see [`LightSampler::bvh`]).
         single: Option<(usize, f32)>,
+        /// the pieces of flat emitters chosen together ([`Groups`]); None: every light is
+        /// chosen on its own
+        groups: Option<Groups>,
     },
 }
 
@@ -592,31 +612,34 @@ impl LightSampler {
 
     /// Proportional to each light's power (luminance).
     pub fn power(lights: &[Light]) -> LightSampler {
-        let powers: Vec<f32> = lights
-            .iter()
-            .map(|l| l.power().luminance().max(0.0))
-            .collect();
-        LightSampler::Fixed(Distribution1D::new(&powers))
+        LightSampler::Fixed(Distribution1D::new(&powers(lights)))
     }
 
-    /// The light BVH over the scene's lights.
+    /// The light BVH over the scene's lights, or over their [`Groups`] where the pieces of a
+    /// flat emitter form some.
     pub fn bvh(lights: &[Light], geo: &Geometry) -> LightSampler {
+        let groups = Groups::find(lights, geo);
         let bounds: Vec<Option<LightBounds>> = lights.iter().map(|l| l.bounds(geo)).collect();
-        let LightSampler::Fixed(power) = LightSampler::power(lights) else {
-            unreachable!()
+        let (bounds, powers) = match &groups {
+            Some(g) => (g.bounds(&bounds), g.sums(&powers(lights))),
+            None => (bounds, powers(lights)),
         };
         let mut s = LightSampler::Bvh {
             tree: LightBvh::new(&bounds),
-            power,
+            power: Distribution1D::new(&powers),
             w: BVH_WEIGHT,
             single: None,
+            groups,
         };
-        if lights.len() == 1 {
-            // One light: the tree is a leaf (or the light is unbounded) and the power
-            // distribution has one entry, so the walk's answer does not depend on the point
-            // or on `u`; it is taken once, from both branches of the mixture, and each
-            // sample returns it (a hundred instructions less per sample).
-            let at = |u: f32| s.sample(Vec3::ZERO, Vec3::ZERO, u);
+        if bounds.len() == 1 {
+            // One light (or group): the tree is a leaf (or the light is unbounded) and the
+            // power distribution has one entry, so the walk's answer does not depend on the
+            // point or on `u`; it is taken once, from both branches of the mixture, and
+            // each sample returns it (a hundred instructions less per sample).
+            let at = |u: f32| {
+                s.choose_unit(Vec3::ZERO, Vec3::ZERO, u)
+                    .map(|(i, p, _)| (i, p))
+            };
             let (a, b) = (at(0.0), at(ONE_MINUS_EPSILON));
             if a.is_some() && a == b {
                 if let LightSampler::Bvh { single, .. } = &mut s {
@@ -639,32 +662,50 @@ impl LightSampler {
                 let (i, pmf, _) = d.sample_discrete(u);
                 (pmf > 0.0).then_some((i, pmf))
             }
+            LightSampler::Bvh { groups: None, .. } => {
+                self.choose_unit(p, n, u).map(|(i, pmf, _)| (i, pmf))
+            }
             LightSampler::Bvh {
-                tree,
-                power,
-                w,
-                single,
+                groups: Some(groups),
+                ..
             } => {
-                if single.is_some() {
-                    return *single;
-                }
-                if *w >= 1.0 {
-                    return tree.sample(p, n, u);
-                }
-                // The tree's own choice carries its probability; only the power
-                // distribution's choice needs a second walk down the tree.
-                let (i, tree_pmf) = if u < *w {
-                    tree.sample(p, n, (u / w).min(ONE_MINUS_EPSILON))?
-                } else {
-                    let i = power
-                        .sample_discrete(((u - w) / (1.0 - w)).min(ONE_MINUS_EPSILON))
-                        .0;
-                    (i, tree.pmf(p, n, i))
-                };
-                let pmf = w * tree_pmf + (1.0 - w) * power.discrete_pdf(i);
-                (pmf > 0.0).then_some((i, pmf))
+                let (g, pmf, rest) = self.choose_unit(p, n, u)?;
+                let (light, share) = groups.member(g, rest);
+                Some((light, pmf * share))
             }
         }
+    }
+
+    /// The tree's (or the power floor's) choice of a light or group with its probability
+    /// and the rest of `u` ([`LightBvh::sample_rest`]).
+    #[inline(always)]
+    fn choose_unit(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32, f32)> {
+        let LightSampler::Bvh {
+            tree,
+            power,
+            w,
+            single,
+            ..
+        } = self
+        else {
+            return None;
+        };
+        if let Some((i, pmf)) = *single {
+            return Some((i, pmf, u));
+        }
+        if *w >= 1.0 {
+            return tree.sample_rest(p, n, u);
+        }
+        // The tree's own choice carries its probability; only the power distribution's
+        // choice needs a second walk down the tree.
+        let (i, tree_pmf, rest) = if u < *w {
+            tree.sample_rest(p, n, (u / w).min(ONE_MINUS_EPSILON))?
+        } else {
+            let (i, _, rest) = power.sample_discrete(((u - w) / (1.0 - w)).min(ONE_MINUS_EPSILON));
+            (i, tree.pmf(p, n, i), rest)
+        };
+        let pmf = w * tree_pmf + (1.0 - w) * power.discrete_pdf(i);
+        (pmf > 0.0).then_some((i, pmf, rest))
     }
 
     /// The probability that [`Self::sample`] at (`p`, `n`) returns `light`.
@@ -678,27 +719,51 @@ impl LightSampler {
                     0.0
                 }
             }
+            LightSampler::Bvh { groups: None, .. } => self.unit_pmf(p, n, light),
             LightSampler::Bvh {
-                tree,
-                power,
-                w,
-                single,
-            } => {
-                if let Some((one, pmf)) = *single {
-                    return if light == one { pmf } else { 0.0 };
-                }
-                if *w >= 1.0 {
-                    return tree.pmf(p, n, light);
-                }
-                let pp = if light < power.count() {
-                    power.discrete_pdf(light)
-                } else {
-                    0.0
-                };
-                w * tree.pmf(p, n, light) + (1.0 - w) * pp
-            }
+                groups: Some(groups),
+                ..
+            } => match groups.of(light) {
+                Some((g, share)) => self.unit_pmf(p, n, g) * share,
+                None => 0.0,
+            },
         }
     }
+
+    /// The probability that [`Self::choose_unit`] returns light or group `i`.
+    #[inline(always)]
+    fn unit_pmf(&self, p: Vec3, n: Vec3, i: usize) -> f32 {
+        let LightSampler::Bvh {
+            tree,
+            power,
+            w,
+            single,
+            ..
+        } = self
+        else {
+            return 0.0;
+        };
+        if let Some((one, pmf)) = *single {
+            return if i == one { pmf } else { 0.0 };
+        }
+        if *w >= 1.0 {
+            return tree.pmf(p, n, i);
+        }
+        let pp = if i < power.count() {
+            power.discrete_pdf(i)
+        } else {
+            0.0
+        };
+        w * tree.pmf(p, n, i) + (1.0 - w) * pp
+    }
+}
+
+/// Every light's power (luminance, at least 0).
+fn powers(lights: &[Light]) -> Vec<f32> {
+    lights
+        .iter()
+        .map(|l| l.power().luminance().max(0.0))
+        .collect()
 }
 
 #[cfg(test)]

@@ -805,6 +805,7 @@ fn info_describes_the_cornell_box_without_rendering() {
         "triangles",
         "sphere",
         "lights: 2",
+        "direct lighting chooses among 1 group (",
         "area",
         "power",
         "materials:",

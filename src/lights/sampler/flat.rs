@@ -10,6 +10,7 @@
 use super::quad::Quad;
 use super::{Importance, LightBounds};
 use crate::geometry::Vec3;
+use crate::sampling::ONE_MINUS_EPSILON;
 use wide::f32x4;
 
 /// Most lights a [`Flat`] set holds: four quads.
@@ -80,21 +81,23 @@ impl Flat {
     }
 
     /// The lane that `u` chooses in proportion to `v` (whose sum is `total > 0`): the first
-    /// whose running sum exceeds `u · total`, else (rounding) the last with importance.
+    /// whose running sum exceeds `u · total`, else (rounding) the last with importance; and
+    /// where `u` fell inside that lane's share, rescaled to `[0, 1)` (for a choice after it).
     #[inline(always)]
-    pub(super) fn choose(&self, v: &[f32; FLAT_MAX], total: f32, u: f32) -> usize {
+    pub(super) fn choose(&self, v: &[f32; FLAT_MAX], total: f32, u: f32) -> (usize, f32) {
         let target = u * total;
         let mut acc = 0.0;
         let mut last = 0;
         for (k, &x) in v.iter().enumerate().take(self.lights.len()) {
             if x > 0.0 {
+                let before = acc;
                 acc += x;
                 last = k;
                 if target < acc {
-                    return k;
+                    return (k, ((target - before) / x).clamp(0.0, ONE_MINUS_EPSILON));
                 }
             }
         }
-        last
+        (last, ONE_MINUS_EPSILON)
     }
 }

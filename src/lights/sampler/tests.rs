@@ -90,7 +90,13 @@ fn many_lights(seed: u64) -> (Geometry, Vec<Light>) {
 
 /// The light BVH alone (no power floor).
 fn tree_only(lights: &[Light], g: &Geometry) -> LightSampler {
-    let LightSampler::Bvh { tree, power, .. } = LightSampler::bvh(lights, g) else {
+    let LightSampler::Bvh {
+        tree,
+        power,
+        groups,
+        ..
+    } = LightSampler::bvh(lights, g)
+    else {
         unreachable!()
     };
     LightSampler::Bvh {
@@ -98,6 +104,7 @@ fn tree_only(lights: &[Light], g: &Geometry) -> LightSampler {
         power,
         w: 1.0,
         single: None,
+        groups,
     }
 }
 
@@ -390,6 +397,7 @@ fn one_light_is_chosen_as_the_general_walk_chooses_it() {
             power,
             w,
             single,
+            groups,
         } = fast.clone()
         else {
             unreachable!()
@@ -400,6 +408,7 @@ fn one_light_is_chosen_as_the_general_walk_chooses_it() {
             power,
             w,
             single: None,
+            groups,
         };
         let mut rng = Rng::new(9);
         for (p, n) in receivers(300, 13) {
@@ -469,5 +478,146 @@ fn few_lights_are_chosen_by_their_own_importance() {
                 None => assert_eq!(total, 0.0, "nothing chosen where lights can reach"),
             }
         }
+    }
+}
+
+/// Flat emitters and others, one light per triangle: a trapezoid in z = 1 (two triangles
+/// of areas 1.5 and 1), a fan of six triangles in z = 3, a point light, a tetrahedron (no
+/// two faces coplanar), and a quad whose two triangles emit differently.
+fn flat_emitters() -> (Geometry, Vec<Light>) {
+    let mut g = Geometry::default();
+    let mut mesh = |p: Vec<Vec3>, indices: Vec<u32>| {
+        g.meshes.push(TriangleMesh {
+            p,
+            indices,
+            alpha: NONE,
+            ..Default::default()
+        });
+        g.meshes.len() as u32 - 1
+    };
+    let trapezoid = mesh(
+        vec![
+            vec3(0.0, 0.0, 1.0),
+            vec3(3.0, 0.0, 1.0),
+            vec3(2.0, 1.0, 1.0),
+            vec3(0.0, 1.0, 1.0),
+        ],
+        vec![0, 1, 2, 0, 2, 3],
+    );
+    let mut rim = vec![vec3(0.0, 0.0, 3.0)];
+    let mut fan = Vec::new();
+    for k in 0..6u32 {
+        let a = k as f32 * std::f32::consts::PI / 3.0;
+        rim.push(vec3(a.cos(), a.sin(), 3.0));
+        fan.extend_from_slice(&[0, 1 + k, 1 + (k + 1) % 6]);
+    }
+    let fan = mesh(rim, fan);
+    let tetrahedron = mesh(
+        vec![
+            vec3(5.0, 5.0, 0.0),
+            vec3(6.0, 5.0, 0.0),
+            vec3(5.0, 6.0, 0.0),
+            vec3(5.0, 5.0, 1.0),
+        ],
+        vec![0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3],
+    );
+    let quad = mesh(
+        vec![
+            vec3(-3.0, -3.0, 2.0),
+            vec3(-2.0, -3.0, 2.0),
+            vec3(-2.0, -2.0, 2.0),
+            vec3(-3.0, -2.0, 2.0),
+        ],
+        vec![0, 1, 2, 0, 2, 3],
+    );
+    let mut lights = Vec::new();
+    let area_lights = |lights: &mut Vec<Light>, mesh: u32, l: &[f32]| {
+        let m = &g.meshes[mesh as usize];
+        for t in 0..m.indices.len() as u32 / 3 {
+            lights.push(Light::Area {
+                shape: AreaShape::Triangle {
+                    mesh,
+                    tri: t,
+                    normal: m.constant_oriented_normal(t as usize),
+                },
+                l: Rgb::splat(l[t as usize % l.len()]),
+                two_sided: false,
+                area: m.area(t as usize),
+            });
+        }
+    };
+    area_lights(&mut lights, trapezoid, &[2.0]);
+    area_lights(&mut lights, fan, &[1.0]);
+    lights.push(Light::Point {
+        p: vec3(1.0, 1.0, 1.0),
+        i: Rgb::splat(3.0),
+    });
+    area_lights(&mut lights, tetrahedron, &[1.0]);
+    area_lights(&mut lights, quad, &[1.0, 2.0]);
+    (g, lights)
+}
+
+#[test]
+fn adjacent_coplanar_triangles_of_one_emitter_form_groups() {
+    let (g, lights) = flat_emitters();
+    let groups = Groups::find(&lights, &g).expect("the trapezoid and the fan form groups");
+    let all: Vec<Vec<u32>> = (0..groups.len())
+        .map(|k| groups.members(k).to_vec())
+        .collect();
+    // The fan's six pieces: four, then two; the tetrahedron's faces and the quad's
+    // differently emitting halves stay alone.
+    let want: Vec<Vec<u32>> = vec![
+        vec![0, 1],
+        vec![2, 3, 4, 5],
+        vec![6, 7],
+        vec![8],
+        vec![9],
+        vec![10],
+        vec![11],
+        vec![12],
+        vec![13],
+        vec![14],
+    ];
+    assert_eq!(all, want);
+    // Shares are shares of area.
+    assert!((groups.of(0).unwrap().1 - 0.6).abs() < 1e-6);
+    assert!((groups.of(1).unwrap().1 - 0.4).abs() < 1e-6);
+    assert_eq!(groups.of(9), Some((4, 1.0)));
+    // Lights that are all alone make no groups.
+    let (g2, scattered) = many_lights(3);
+    assert!(Groups::find(&scattered, &g2).is_none());
+}
+
+#[test]
+fn grouped_lights_are_chosen_by_their_group_and_area() {
+    let (g, lights) = flat_emitters();
+    for s in [tree_only(&lights, &g), LightSampler::bvh(&lights, &g)] {
+        let LightSampler::Bvh { groups, .. } = &s else {
+            unreachable!()
+        };
+        assert!(groups.is_some());
+        chosen_lights_follow(&s, &lights);
+        for (p, n) in receivers(300, 17) {
+            let sum: f32 = (0..lights.len()).map(|i| s.pmf(p, n, i)).sum();
+            assert!(sum <= 1.0 + 1e-5, "pmf sums to {sum}");
+            // Within a group the probabilities are in proportion to area.
+            let (a, b) = (s.pmf(p, n, 0), s.pmf(p, n, 1));
+            assert!(
+                (a - 1.5 * b).abs() <= 1e-5 * a,
+                "the trapezoid's halves: {a} and {b}"
+            );
+        }
+    }
+    // One flat emitter alone: one group, the same choice everywhere.
+    let one = &lights[..2];
+    let s = LightSampler::bvh(one, &g);
+    let LightSampler::Bvh { single, .. } = &s else {
+        unreachable!()
+    };
+    assert_eq!(*single, Some((0, 1.0)));
+    chosen_lights_follow(&s, one);
+    for (p, n) in receivers(20, 3) {
+        assert!((s.pmf(p, n, 0) - 0.6).abs() < 1e-6);
+        assert!((s.pmf(p, n, 1) - 0.4).abs() < 1e-6);
     }
 }
