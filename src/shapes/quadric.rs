@@ -259,13 +259,12 @@ fn on_cylinder(mut p: [f64; 3], r: f64) -> [f64; 3] {
     p
 }
 
+/// In `f32`, as pbrt-v3 computes it (its point is in `f32` too): glibc's `f64` `atan2` took
+/// about 230 instructions a call, a hit on a sphere in the Cornell box 1.5 % of its path
+/// tracer's time.
 fn phi_of(x: f64, y: f64) -> f64 {
-    let p = y.atan2(x);
-    if p < 0.0 {
-        p + 2.0 * std::f64::consts::PI
-    } else {
-        p
-    }
+    let p = (y as f32).atan2(x as f32);
+    f64::from(if p < 0.0 { p + 2.0 * PI } else { p })
 }
 
 /// Roots of a t² + b t + c = 0 in ascending order.
