@@ -45,72 +45,87 @@ struct Open {
     lights: Vec<(u32, f32)>,
 }
 
-/// What makes a light a candidate: a triangle with one oriented normal, some area and
+/// A light that may join a group: a triangle with one oriented normal, some area and
 /// emission.
-fn candidate(light: &Light) -> Option<(u32, u32, Vec3, Rgb, bool, f32)> {
-    match *light {
-        Light::Area {
-            shape:
-                AreaShape::Triangle {
-                    mesh,
-                    tri,
-                    normal: Some(n),
-                },
-            l,
-            two_sided,
-            area,
-        } if area > 0.0 && area.is_finite() && l.max_component() > 0.0 => {
-            Some((mesh, tri, n, l, two_sided, area))
+#[derive(Clone, Copy)]
+struct Piece {
+    mesh: u32,
+    tri: u32,
+    normal: Vec3,
+    l: Rgb,
+    two_sided: bool,
+    area: f32,
+}
+
+impl Piece {
+    fn of(light: &Light) -> Option<Piece> {
+        match *light {
+            Light::Area {
+                shape:
+                    AreaShape::Triangle {
+                        mesh,
+                        tri,
+                        normal: Some(normal),
+                    },
+                l,
+                two_sided,
+                area,
+            } if area > 0.0 && area.is_finite() && l.max_component() > 0.0 => Some(Piece {
+                mesh,
+                tri,
+                normal,
+                l,
+                two_sided,
+                area,
+            }),
+            _ => None,
         }
-        _ => None,
     }
 }
 
 impl Open {
-    /// Whether triangle `tri` (normal `n`, emission `l`) may join: the same mesh and
-    /// emission, room left, a shared vertex, and its corners on the group's plane.
-    fn admits(&self, geo: &Geometry, c: (u32, u32, Vec3, Rgb, bool, f32)) -> bool {
-        let (mesh, tri, n, l, two_sided, _) = c;
-        if mesh != self.mesh
-            || l != self.l
-            || two_sided != self.two_sided
+    /// Whether `c` may join: the same mesh and emission, room left, a shared vertex, and its
+    /// corners on the group's plane.
+    fn admits(&self, geo: &Geometry, c: &Piece) -> bool {
+        if c.mesh != self.mesh
+            || c.l != self.l
+            || c.two_sided != self.two_sided
             || self.lights.len() >= GROUP_MAX
-            || n.dot(self.normal) < 1.0 - 1e-5
+            || c.normal.dot(self.normal) < 1.0 - 1e-5
         {
             return false;
         }
-        let m = &geo.meshes[mesh as usize];
+        let m = &geo.meshes[c.mesh as usize];
         if !m
-            .tri(tri as usize)
+            .tri(c.tri as usize)
             .iter()
             .any(|v| self.vertices.contains(v))
         {
             return false;
         }
-        let ps = m.positions(tri as usize);
+        let ps = m.positions(c.tri as usize);
         let b = ps.iter().fold(self.bounds, |b, &p| b.union_point(p));
         let tolerance = 1e-5 * b.diagonal().length();
         ps.iter()
             .all(|&p| self.normal.dot(p - self.origin).abs() <= tolerance)
     }
 
-    fn add(&mut self, geo: &Geometry, light: u32, c: (u32, u32, Vec3, Rgb, bool, f32)) {
-        let m = &geo.meshes[c.0 as usize];
-        self.vertices.extend(m.tri(c.1 as usize));
-        for p in m.positions(c.1 as usize) {
+    fn add(&mut self, geo: &Geometry, light: u32, c: &Piece) {
+        let m = &geo.meshes[c.mesh as usize];
+        self.vertices.extend(m.tri(c.tri as usize));
+        for p in m.positions(c.tri as usize) {
             self.bounds = self.bounds.union_point(p);
         }
-        self.lights.push((light, c.5));
+        self.lights.push((light, c.area));
     }
 
-    fn start(geo: &Geometry, light: u32, c: (u32, u32, Vec3, Rgb, bool, f32)) -> Open {
-        let m = &geo.meshes[c.0 as usize];
-        let origin = m.positions(c.1 as usize)[0];
+    fn start(geo: &Geometry, light: u32, c: &Piece) -> Open {
+        let origin = geo.meshes[c.mesh as usize].positions(c.tri as usize)[0];
         let mut open = Open {
-            mesh: c.0,
-            l: c.3,
-            two_sided: c.4,
-            normal: c.2,
+            mesh: c.mesh,
+            l: c.l,
+            two_sided: c.two_sided,
+            normal: c.normal,
             origin,
             bounds: Bounds3::point(origin),
             vertices: Vec::new(),
@@ -134,18 +149,17 @@ impl Groups {
         };
         let mut open: Option<Open> = None;
         for (i, light) in lights.iter().enumerate() {
-            let c = candidate(light);
-            match (&mut open, c) {
-                (Some(o), Some(c)) if o.admits(geo, c) => {
+            let piece = Piece::of(light);
+            if let (Some(o), Some(c)) = (&mut open, &piece) {
+                if o.admits(geo, c) {
                     o.add(geo, i as u32, c);
                     continue;
                 }
-                _ => {}
             }
             if let Some(o) = open.take() {
                 groups.close(&o.lights);
             }
-            match c {
+            match &piece {
                 Some(c) => open = Some(Open::start(geo, i as u32, c)),
                 None => groups.close(&[(i as u32, 1.0)]),
             }
