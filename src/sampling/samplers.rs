@@ -447,8 +447,14 @@ pub struct HaltonSampler {
     /// Pixel whose first global index is cached in `pixel_offset`.
     offset_pixel: Option<[i32; 2]>,
     pixel_offset: u64,
+    /// `pixel_offset / 3^k`, with it
+    offset_over_s3: u64,
     /// Global index of the current sample.
     global: u64,
+    /// `global / 3^k`, the index whose radical inverse is dimension 1: the pixel's
+    /// `offset / 3^k` plus `index · 2^j`, exactly (the sample's step `index · 2^j · 3^k` is a
+    /// multiple of `3^k`), so that no sample divides at run time.
+    global_over_s3: u64,
 }
 
 impl HaltonSampler {
@@ -490,7 +496,9 @@ impl HaltonSampler {
             state: SampleState::default(),
             offset_pixel: None,
             pixel_offset: 0,
+            offset_over_s3: 0,
             global: 0,
+            global_over_s3: 0,
         }
     }
 
@@ -533,9 +541,11 @@ impl HaltonSampler {
         self.state.start(pixel, index, 0);
         if self.offset_pixel != Some(pixel) {
             self.pixel_offset = self.pixel_offset(pixel);
+            self.offset_over_s3 = self.pixel_offset / self.base_scales[1];
             self.offset_pixel = Some(pixel);
         }
         self.global = self.pixel_offset + u64::from(index) * self.stride;
+        self.global_over_s3 = self.offset_over_s3 + u64::from(index) * self.base_scales[0];
     }
 
     /// Next 1-D sample value in `[0, 1)`; consumes one dimension.
@@ -572,7 +582,7 @@ impl HaltonSampler {
         let g = self.global;
         match dim {
             0 => radical_inverse(0, g >> self.base_exponents[0]),
-            1 => radical_inverse(1, g / self.base_scales[1]),
+            1 => radical_inverse(1, self.global_over_s3),
             _ => {
                 // Dimensions past the last prime wrap back to dimension 2 (the test first:
                 // a remainder by 1022 is a dozen instructions per value).
@@ -1044,6 +1054,15 @@ mod tests {
                     assert!((0.0..1.0).contains(&fx) && (0.0..1.0).contains(&fy));
                     let v = trace(&mut s, px, index as u32);
                     assert!(v.iter().all(|x| (0.0..1.0).contains(x)));
+                    // The pixel dimensions are the radical inverses of the global index
+                    // with its first j (base 2) and k (base 3) digits dropped.
+                    let mut hs = h.clone();
+                    hs.start_pixel_sample(px, index as u32);
+                    let want = [
+                        radical_inverse(0, g >> h.base_exponents[0]),
+                        radical_inverse(1, g / h.base_scales[1]),
+                    ];
+                    assert_eq!(hs.get_pixel_2d(), want, "{res:?} {px:?} {index}");
                 }
             }
         }
