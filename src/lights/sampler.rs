@@ -333,19 +333,13 @@ impl LightBvh {
 
     /// Chooses a light for a point `p` with normal `n` using `u`: (light, probability).
     pub fn sample(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32)> {
-        self.choose(p, n, u).map(|(i, pmf, _)| (i, pmf))
+        self.sample_rest(p, n, u).map(|(i, pmf, _)| (i, pmf))
     }
 
     /// [`Self::sample`], with what is left of `u` after the choice: where it fell inside
     /// the chosen light's share, rescaled to `[0, 1)` (uniform and independent of the
     /// choice, for a choice among the pieces of the light).
     pub fn sample_rest(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32, f32)> {
-        self.choose(p, n, u)
-    }
-
-    /// The choice of [`Self::sample`] and [`Self::sample_rest`].
-    #[inline(always)]
-    fn choose(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32, f32)> {
         let mut u = u;
         let nu = self.unbounded.len();
         if nu > 0 {
@@ -373,7 +367,7 @@ impl LightBvh {
         self.walk(u, pmf, |k| self.pair(k, p, n))
     }
 
-    /// The walk of [`Self::choose`] from the root with what is left of `u` and of the
+    /// The walk of [`Self::sample_rest`] from the root with what is left of `u` and of the
     /// probability, taking each node's children's importance from `pair(node.pair)`.
     #[inline(always)]
     fn walk(
@@ -586,22 +580,73 @@ pub const BVH_WEIGHT: f32 = 0.8;
 pub enum LightSampler {
     /// a fixed distribution (uniform or by power)
     Fixed(Distribution1D),
-    /// the light BVH, mixed with the power distribution (weight `1 − w`) as a defence
-    /// against importance that ignores visibility
+    /// the light BVH, mixed with the power distribution as a defence against importance
+    /// that ignores visibility
     Bvh {
-        /// the tree, over the groups when there are some (else over the lights)
-        tree: LightBvh,
-        /// the power distribution (of the groups when there are some)
-        power: Distribution1D,
-        /// the tree's weight
-        w: f32,
-        /// With exactly one light or group, the (light or group, probability) that every
-        /// point chooses, found once by the general walk (see [`LightSampler::bvh`]).
-        single: Option<(usize, f32)>,
+        /// the tree and the power floor, over the groups when there are some (else over the
+        /// lights)
+        mix: TreeMix,
         /// the pieces of flat emitters chosen together ([`Groups`]); None: every light is
         /// chosen on its own
         groups: Option<Groups>,
     },
+}
+
+/// The light BVH mixed with the power distribution (weight `1 − w`), over lights or over
+/// [`Groups`] of them (its *units*).
+#[derive(Clone, Debug)]
+pub struct TreeMix {
+    /// the tree
+    tree: LightBvh,
+    /// the power distribution
+    power: Distribution1D,
+    /// the tree's weight
+    w: f32,
+    /// With exactly one unit, the (unit, probability) that every point chooses, found once
+    /// by the general walk (see [`LightSampler::bvh`]).
+    single: Option<(usize, f32)>,
+}
+
+impl TreeMix {
+    /// The tree's (or the power floor's) choice of a unit with its probability and the
+    /// rest of `u` ([`LightBvh::sample_rest`]).
+    #[inline(always)]
+    fn choose(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32, f32)> {
+        let (tree, power, w) = (&self.tree, &self.power, self.w);
+        if let Some((i, pmf)) = self.single {
+            return Some((i, pmf, u));
+        }
+        if w >= 1.0 {
+            return tree.sample_rest(p, n, u);
+        }
+        // The tree's own choice carries its probability; only the power distribution's
+        // choice needs a second walk down the tree.
+        let (i, tree_pmf, rest) = if u < w {
+            tree.sample_rest(p, n, (u / w).min(ONE_MINUS_EPSILON))?
+        } else {
+            let (i, _, rest) = power.sample_discrete(((u - w) / (1.0 - w)).min(ONE_MINUS_EPSILON));
+            (i, tree.pmf(p, n, i), rest)
+        };
+        let pmf = w * tree_pmf + (1.0 - w) * power.discrete_pdf(i);
+        (pmf > 0.0).then_some((i, pmf, rest))
+    }
+
+    /// The probability that [`Self::choose`] returns unit `i`.
+    #[inline(always)]
+    fn pmf(&self, p: Vec3, n: Vec3, i: usize) -> f32 {
+        if let Some((one, pmf)) = self.single {
+            return if i == one { pmf } else { 0.0 };
+        }
+        if self.w >= 1.0 {
+            return self.tree.pmf(p, n, i);
+        }
+        let pp = if i < self.power.count() {
+            self.power.discrete_pdf(i)
+        } else {
+            0.0
+        };
+        self.w * self.tree.pmf(p, n, i) + (1.0 - self.w) * pp
+    }
 }
 
 impl LightSampler {
@@ -624,30 +669,27 @@ impl LightSampler {
             Some(g) => (g.bounds(&bounds), g.sums(&powers(lights))),
             None => (bounds, powers(lights)),
         };
-        let mut s = LightSampler::Bvh {
+        let mut mix = TreeMix {
             tree: LightBvh::new(&bounds),
             power: Distribution1D::new(&powers),
             w: BVH_WEIGHT,
             single: None,
-            groups,
         };
         if bounds.len() == 1 {
-            // One light (or group): the tree is a leaf (or the light is unbounded) and the
-            // power distribution has one entry, so the walk's answer does not depend on the
-            // point or on `u`; it is taken once, from both branches of the mixture, and
-            // each sample returns it (a hundred instructions less per sample).
+            // One unit: the tree is a leaf (or the light is unbounded) and the power
+            // distribution has one entry, so the walk's answer does not depend on the point
+            // or on `u`; it is taken once, from both branches of the mixture, and each
+            // sample returns it (a hundred instructions less per sample).
             let at = |u: f32| {
-                s.choose_unit(Vec3::ZERO, Vec3::ZERO, u)
+                mix.choose(Vec3::ZERO, Vec3::ZERO, u)
                     .map(|(i, p, _)| (i, p))
             };
             let (a, b) = (at(0.0), at(ONE_MINUS_EPSILON));
             if a.is_some() && a == b {
-                if let LightSampler::Bvh { single, .. } = &mut s {
-                    *single = a;
-                }
+                mix.single = a;
             }
         }
-        s
+        LightSampler::Bvh { mix, groups }
     }
 
     /// Chooses a light for a point `p` with shading normal `n` (zero: any direction):
@@ -662,50 +704,18 @@ impl LightSampler {
                 let (i, pmf, _) = d.sample_discrete(u);
                 (pmf > 0.0).then_some((i, pmf))
             }
-            LightSampler::Bvh { groups: None, .. } => {
-                self.choose_unit(p, n, u).map(|(i, pmf, _)| (i, pmf))
+            LightSampler::Bvh { mix, groups: None } => {
+                mix.choose(p, n, u).map(|(i, pmf, _)| (i, pmf))
             }
             LightSampler::Bvh {
+                mix,
                 groups: Some(groups),
-                ..
             } => {
-                let (g, pmf, rest) = self.choose_unit(p, n, u)?;
+                let (g, pmf, rest) = mix.choose(p, n, u)?;
                 let (light, share) = groups.member(g, rest);
                 Some((light, pmf * share))
             }
         }
-    }
-
-    /// The tree's (or the power floor's) choice of a light or group with its probability
-    /// and the rest of `u` ([`LightBvh::sample_rest`]).
-    #[inline(always)]
-    fn choose_unit(&self, p: Vec3, n: Vec3, u: f32) -> Option<(usize, f32, f32)> {
-        let LightSampler::Bvh {
-            tree,
-            power,
-            w,
-            single,
-            ..
-        } = self
-        else {
-            return None;
-        };
-        if let Some((i, pmf)) = *single {
-            return Some((i, pmf, u));
-        }
-        if *w >= 1.0 {
-            return tree.sample_rest(p, n, u);
-        }
-        // The tree's own choice carries its probability; only the power distribution's
-        // choice needs a second walk down the tree.
-        let (i, tree_pmf, rest) = if u < *w {
-            tree.sample_rest(p, n, (u / w).min(ONE_MINUS_EPSILON))?
-        } else {
-            let (i, _, rest) = power.sample_discrete(((u - w) / (1.0 - w)).min(ONE_MINUS_EPSILON));
-            (i, tree.pmf(p, n, i), rest)
-        };
-        let pmf = w * tree_pmf + (1.0 - w) * power.discrete_pdf(i);
-        (pmf > 0.0).then_some((i, pmf, rest))
     }
 
     /// The probability that [`Self::sample`] at (`p`, `n`) returns `light`.
@@ -719,42 +729,15 @@ impl LightSampler {
                     0.0
                 }
             }
-            LightSampler::Bvh { groups: None, .. } => self.unit_pmf(p, n, light),
+            LightSampler::Bvh { mix, groups: None } => mix.pmf(p, n, light),
             LightSampler::Bvh {
+                mix,
                 groups: Some(groups),
-                ..
             } => match groups.of(light) {
-                Some((g, share)) => self.unit_pmf(p, n, g) * share,
+                Some((g, share)) => mix.pmf(p, n, g) * share,
                 None => 0.0,
             },
         }
-    }
-
-    /// The probability that [`Self::choose_unit`] returns light or group `i`.
-    #[inline(always)]
-    fn unit_pmf(&self, p: Vec3, n: Vec3, i: usize) -> f32 {
-        let LightSampler::Bvh {
-            tree,
-            power,
-            w,
-            single,
-            ..
-        } = self
-        else {
-            return 0.0;
-        };
-        if let Some((one, pmf)) = *single {
-            return if i == one { pmf } else { 0.0 };
-        }
-        if *w >= 1.0 {
-            return tree.pmf(p, n, i);
-        }
-        let pp = if i < power.count() {
-            power.discrete_pdf(i)
-        } else {
-            0.0
-        };
-        w * tree.pmf(p, n, i) + (1.0 - w) * pp
     }
 }
 

@@ -25,20 +25,16 @@ pub struct Groups {
     of: Vec<(u32, f32)>,
     /// the lights of every group, group by group
     members: Vec<u32>,
-    /// the share of every member, as in `of`
-    share: Vec<f32>,
     /// the running sum of the shares at the end of every member (1 at a group's last)
     cdf: Vec<f32>,
     /// group `g`'s members are `members[start[g]..start[g + 1]]`
     start: Vec<u32>,
 }
 
-/// A group being gathered: its members' mesh, emission, plane and vertex indices.
+/// A group being gathered: its first piece (whose mesh, emission and plane the others
+/// share), its box and vertex indices.
 struct Open {
-    mesh: u32,
-    l: Rgb,
-    two_sided: bool,
-    normal: Vec3,
+    first: Piece,
     origin: Vec3,
     bounds: Bounds3,
     vertices: Vec<usize>,
@@ -87,11 +83,12 @@ impl Open {
     /// Whether `c` may join: the same mesh and emission, room left, a shared vertex, and its
     /// corners on the group's plane.
     fn admits(&self, geo: &Geometry, c: &Piece) -> bool {
-        if c.mesh != self.mesh
-            || c.l != self.l
-            || c.two_sided != self.two_sided
+        let f = &self.first;
+        if c.mesh != f.mesh
+            || c.l != f.l
+            || c.two_sided != f.two_sided
             || self.lights.len() >= GROUP_MAX
-            || c.normal.dot(self.normal) < 1.0 - 1e-5
+            || c.normal.dot(f.normal) < 1.0 - 1e-5
         {
             return false;
         }
@@ -107,7 +104,7 @@ impl Open {
         let b = ps.iter().fold(self.bounds, |b, &p| b.union_point(p));
         let tolerance = 1e-5 * b.diagonal().length();
         ps.iter()
-            .all(|&p| self.normal.dot(p - self.origin).abs() <= tolerance)
+            .all(|&p| f.normal.dot(p - self.origin).abs() <= tolerance)
     }
 
     fn add(&mut self, geo: &Geometry, light: u32, c: &Piece) {
@@ -122,10 +119,7 @@ impl Open {
     fn start(geo: &Geometry, light: u32, c: &Piece) -> Open {
         let origin = geo.meshes[c.mesh as usize].positions(c.tri as usize)[0];
         let mut open = Open {
-            mesh: c.mesh,
-            l: c.l,
-            two_sided: c.two_sided,
-            normal: c.normal,
+            first: *c,
             origin,
             bounds: Bounds3::point(origin),
             vertices: Vec::new(),
@@ -143,7 +137,6 @@ impl Groups {
         let mut groups = Groups {
             of: vec![(0, 1.0); lights.len()],
             members: Vec::with_capacity(lights.len()),
-            share: Vec::with_capacity(lights.len()),
             cdf: Vec::with_capacity(lights.len()),
             start: vec![0],
         };
@@ -180,7 +173,6 @@ impl Groups {
             acc += share;
             self.of[light as usize] = (g, share);
             self.members.push(light);
-            self.share.push(share);
             self.cdf.push(if k + 1 == lights.len() { 1.0 } else { acc });
         }
         self.start.push(self.members.len() as u32);
@@ -229,7 +221,7 @@ impl Groups {
     }
 
     /// The member of group `g` that `u ∈ [0, 1)` chooses in proportion to area, and its
-    /// share.
+    /// share (as [`Self::of`] gives it).
     #[inline]
     pub fn member(&self, g: usize, u: f32) -> (usize, f32) {
         let (a, b) = (self.start[g] as usize, self.start[g + 1] as usize);
@@ -237,6 +229,7 @@ impl Groups {
         while k + 1 < b && u >= self.cdf[k] {
             k += 1;
         }
-        (self.members[k] as usize, self.share[k])
+        let light = self.members[k] as usize;
+        (light, self.of[light].1)
     }
 }

@@ -90,20 +90,15 @@ fn many_lights(seed: u64) -> (Geometry, Vec<Light>) {
 
 /// The light BVH alone (no power floor).
 fn tree_only(lights: &[Light], g: &Geometry) -> LightSampler {
-    let LightSampler::Bvh {
-        tree,
-        power,
-        groups,
-        ..
-    } = LightSampler::bvh(lights, g)
-    else {
+    let LightSampler::Bvh { mix, groups } = LightSampler::bvh(lights, g) else {
         unreachable!()
     };
     LightSampler::Bvh {
-        tree,
-        power,
-        w: 1.0,
-        single: None,
+        mix: TreeMix {
+            w: 1.0,
+            single: None,
+            ..mix
+        },
         groups,
     }
 }
@@ -131,9 +126,10 @@ fn receivers(n: usize, seed: u64) -> Vec<(Vec3, Vec3)> {
 fn pmf_sums_to_one_and_matches_sampling() {
     let (g, lights) = many_lights(7);
     let s = tree_only(&lights, &g);
-    let LightSampler::Bvh { tree: bvh, .. } = &s else {
+    let LightSampler::Bvh { mix, .. } = &s else {
         unreachable!()
     };
+    let bvh = &mix.tree;
     // Every light but the zero-power one is in the tree or beside it.
     assert_eq!(bvh.bounded_lights(), lights.len() - 2);
     let mut rng = Rng::new(3);
@@ -188,10 +184,10 @@ fn chosen_lights_follow_the_pmf() {
         .collect();
     assert_eq!(few.len(), 11);
     for s in [tree_only(&few, &g), LightSampler::bvh(&few, &g)] {
-        let LightSampler::Bvh { tree, .. } = &s else {
+        let LightSampler::Bvh { mix, .. } = &s else {
             unreachable!()
         };
-        assert!(tree.flat.is_some());
+        assert!(mix.tree.flat.is_some());
         chosen_lights_follow(&s, &few);
     }
 }
@@ -392,22 +388,15 @@ fn one_light_is_chosen_as_the_general_walk_chooses_it() {
         .expect("many_lights has an unbounded light");
     for one in [&lights[..1], &lights[infinite..infinite + 1]] {
         let fast = LightSampler::bvh(one, &g);
-        let LightSampler::Bvh {
-            tree,
-            power,
-            w,
-            single,
-            groups,
-        } = fast.clone()
-        else {
+        let LightSampler::Bvh { mix, groups } = fast.clone() else {
             unreachable!()
         };
-        assert!(single.is_some());
+        assert!(mix.single.is_some());
         let general = LightSampler::Bvh {
-            tree,
-            power,
-            w,
-            single: None,
+            mix: TreeMix {
+                single: None,
+                ..mix
+            },
             groups,
         };
         let mut rng = Rng::new(9);
@@ -611,10 +600,10 @@ fn grouped_lights_are_chosen_by_their_group_and_area() {
     // One flat emitter alone: one group, the same choice everywhere.
     let one = &lights[..2];
     let s = LightSampler::bvh(one, &g);
-    let LightSampler::Bvh { single, .. } = &s else {
+    let LightSampler::Bvh { mix, .. } = &s else {
         unreachable!()
     };
-    assert_eq!(*single, Some((0, 1.0)));
+    assert_eq!(mix.single, Some((0, 1.0)));
     chosen_lights_follow(&s, one);
     for (p, n) in receivers(20, 3) {
         assert!((s.pmf(p, n, 0) - 0.6).abs() < 1e-6);
