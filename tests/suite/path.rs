@@ -219,3 +219,42 @@ fn path_tracer_images_do_not_depend_on_the_thread_count() {
     let b = three.install(|| render_path(&s, 4));
     assert!(a.image == b.image);
 }
+
+/// Spheres whose (u, v) nothing reads skip computing it (`Quadric::lean`): the builder
+/// marks them only where every material's lobes are fixed, and the image is the same bit for bit as with the full interactions.
+#[test]
+fn lean_spheres_render_the_same_image_and_only_where_nothing_reads_uv() {
+    let world = |sphere_material: &str| {
+        format!(
+            r#"LookAt 0 0 5  0 0 0  0 1 0
+Camera "perspective" "float fov" [30]
+Film "image" "integer xresolution" [24] "integer yresolution" [24]
+Integrator "path" "integer maxdepth" [4]
+WorldBegin
+LightSource "point" "point from" [2 3 4] "rgb I" [20 20 20]
+Texture "checks" "spectrum" "checkerboard" "float uscale" [8] "float vscale" [8]
+Material "matte" "rgb Kd" [0.5 0.5 0.5]
+Shape "trianglemesh" "integer indices" [0 1 2 0 2 3]
+  "point P" [-3 -1 -3  3 -1 -3  3 -1 3  -3 -1 3]
+{sphere_material}
+Shape "sphere" "float radius" [0.8]
+AttributeBegin
+Translate 1.2 0.2 -0.5
+Material "glass"
+Shape "sphere" "float radius" [0.5]
+AttributeEnd
+"#
+        )
+    };
+    let constant = scene(&world(r#"Material "plastic" "rgb Kd" [0.2 0.3 0.6]"#));
+    assert!(constant.geometry.quadrics.iter().all(|q| q.lean));
+    let textured = scene(&world(r#"Material "matte" "texture Kd" "checks""#));
+    assert!(textured.geometry.quadrics.iter().all(|q| !q.lean));
+    let mut full = scene(&world(r#"Material "plastic" "rgb Kd" [0.2 0.3 0.6]"#));
+    for q in &mut full.geometry.quadrics {
+        q.lean = false;
+    }
+    let (a, b) = (render_path(&constant, 4), render_path(&full, 4));
+    assert!(a.image.iter().any(|p| p.luminance() > 0.0));
+    assert!(a.image == b.image, "the lean spheres changed the image");
+}

@@ -37,6 +37,7 @@ impl Builder {
         self.warn_unclosed_block();
 
         let needs_differentials = self.textures.needs_differentials();
+        self.mark_lean_quadrics();
         let has_motion =
             camera.motion.is_some() || self.geometry.instances.iter().any(|i| i.motion.is_some());
         Ok(Scene {
@@ -63,6 +64,22 @@ impl Builder {
             light_media: self.light_media,
             camera_medium: self.camera_medium,
         })
+    }
+
+    /// Marks the quadrics whose hits no shading reads (u, v) or the normal's derivatives
+    /// from ([`crate::shapes::quadric::Quadric::lean`]): where every material's lobes are
+    /// fixed (constant parameters, no bump map: they read nothing of the hit but its frame)
+    /// or it is an interface, and the quadric's alpha texture is absent or constant.
+    fn mark_lean_quadrics(&mut self) {
+        let read = self
+            .materials
+            .iter()
+            .any(|m| !m.has_fixed_lobes() && !m.is_interface());
+        for q in &mut self.geometry.quadrics {
+            q.lean = !read
+                && (q.alpha == crate::shapes::NONE
+                    || self.textures.float_constant(q.alpha).is_some());
+        }
     }
 
     /// The alpha textures (when some mesh has a mask) and the acceleration structure.
