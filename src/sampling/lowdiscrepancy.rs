@@ -150,8 +150,10 @@ fn reverse_digits(
     finish_reversed(reversed, base, map(a), tail, inv_pow(n + 1))
 }
 
-/// Bases up to this prime (the first [`TABLE_DIMS`] dimensions) have digit tables.
-const TABLE_DIMS: usize = 18;
+/// Bases up to this prime (the first [`TABLE_DIMS`] dimensions, those up to 311) have digit
+/// tables: several digits to an entry up to base 61, one from base 67 on (where a table of
+/// digit pairs would no longer fit the caches), which is the digit loop's own arithmetic.
+const TABLE_DIMS: usize = 64;
 
 /// Largest table: `base^m <= TABLE_LIMIT`.
 const TABLE_LIMIT: u64 = 4096;
@@ -167,8 +169,9 @@ const fn chunk_digits(base: u64) -> (u32, u64) {
     (m, bm)
 }
 
-/// Indices below this use the tables (above it the reversed integer could overflow `u64`).
-const TABLE_MAX_INDEX: u64 = 1 << 52;
+/// Indices below this use the tables (above it the reversed integer could reach `2^63`, see
+/// [`reverse_with_table`]).
+const TABLE_MAX_INDEX: u64 = 1 << 51;
 
 /// The digit table of one base and permutation, for [`reverse_with_table`]: `chunk[x]` is the
 /// `m` digits of `x < base^m` (leading zeros included) reversed and mapped, read as an
@@ -184,6 +187,14 @@ const TABLE_MAX_INDEX: u64 = 1 << 52;
 #[derive(Clone, Debug)]
 struct DigitTable {
     chunk: Vec<u16>,
+    /// `base^m`, the number of entries of `chunk`
+    bm: u64,
+    /// digits per entry
+    m: u32,
+    /// `⌈2^64 / bm⌉`, with which `(a · magic) >> 64` is `a / bm` for every `a <`
+    /// [`TABLE_MAX_INDEX`] (see [`quotient`])
+    magic: u64,
+    base: u64,
     /// the contribution of the zero digits above the most significant one, as a numerator:
     /// `map(0) / (base - 1)`
     tail: f64,
@@ -209,35 +220,60 @@ impl DigitTable {
         let inv_pow_f = std::array::from_fn(|n| inv_pow_f64(base as f64, n as u32));
         DigitTable {
             chunk,
+            bm,
+            m,
+            magic: u64::MAX / bm + 1,
+            base,
             tail,
             inv_pow_f,
         }
     }
 }
 
+/// `a / t.bm` for `a <` [`TABLE_MAX_INDEX`], by one multiplication: with `magic` equal to
+/// `2^64 / bm + e` (`0 <= e < 1`), `a · magic / 2^64` exceeds `a / bm` by less than
+/// `a / 2^64`, below `2^-13` and so below `1 / bm`: too little to pass the next integer (the
+/// fraction of `a / bm` is at most `1 − 1 / bm`). A run-time divisor, so that one loop serves every base: a `match` on the
+/// dimension with a literal divisor in each arm made the sampler's value a jump through a
+/// table and a function too large to inline.
+#[inline(always)]
+fn quotient(t: &DigitTable, a: u64) -> u64 {
+    ((u128::from(a) * u128::from(t.magic)) >> 64) as u64
+}
+
 /// [`reverse_digits`] for `a <` [`TABLE_MAX_INDEX`] with `m` digits per step from a table,
 /// whole chunks to the last: the same number as the digit loop's up to the rounding of its
 /// last two operations (the reversed integer holds the top chunk's leading zeros as mapped
 /// digits), which in `f32` agreed on all of three million random indices and dimensions
-/// (the tests compare twenty thousand). No overflow: the `m · k` digits of
-/// `k` chunks are fewer than `a`'s digits plus `m`, so `reversed < a · base^m < 2^64`.
+/// (the tests compare twenty thousand); with one digit per step (`m = 1`) it is the digit
+/// loop's arithmetic exactly. No overflow: the `m · k` digits of `k` chunks are fewer than
+/// `a`'s digits plus `m`, so `reversed < a · base^m < 2^51 · 2^12`, below `2^63`: it converts
+/// to `f64` as a signed integer, one instruction where the unsigned conversion takes six
+/// (the same value: the same integer, rounded once).
 #[inline(always)]
-fn reverse_with_table(base: u64, t: &DigitTable, mut a: u64, tail: f64) -> f64 {
-    let (m, bm) = chunk_digits(base);
+fn reverse_with_table(t: &DigitTable, mut a: u64, tail: f64) -> f64 {
+    if a == 0 && t.m == 1 {
+        // The digit loop's value for no digits (the table's would round differently).
+        return tail;
+    }
     let mut reversed: u64 = 0;
     let mut n = 0u32;
     loop {
-        let next = a / bm;
-        let c = t.chunk.get((a - next * bm) as usize).copied().unwrap_or(0);
-        reversed = reversed * bm + u64::from(c);
-        n += m;
+        let next = quotient(t, a);
+        let c = t
+            .chunk
+            .get((a - next * t.bm) as usize)
+            .copied()
+            .unwrap_or(0);
+        reversed = reversed * t.bm + u64::from(c);
+        n += t.m;
         a = next;
         if a == 0 {
             break;
         }
     }
     let inv = t.inv_pow_f.get(n as usize).copied();
-    (reversed as f64 + tail) * inv.unwrap_or_else(|| inv_pow_f64(base as f64, n))
+    (reversed as i64 as f64 + tail) * inv.unwrap_or_else(|| inv_pow_f64(t.base as f64, n))
 }
 
 /// Digit tables of the unscrambled radical inverse (identity digits).
@@ -249,30 +285,6 @@ fn identity_tables() -> &'static [DigitTable] {
             .map(|&p| DigitTable::new(u64::from(p), |d| d))
             .collect()
     })
-}
-
-/// Invokes `$m!` with `dimension => prime` pairs for the dimensions that have digit tables.
-macro_rules! with_table_primes {
-    ($m:ident) => {
-        $m!(
-            0 => 2, 1 => 3, 2 => 5, 3 => 7, 4 => 11, 5 => 13, 6 => 17, 7 => 19, 8 => 23, 9 => 29,
-            10 => 31, 11 => 37, 12 => 41, 13 => 43, 14 => 47, 15 => 53, 16 => 59, 17 => 61
-        )
-    };
-}
-
-/// The table path for dimension `dim < TABLE_DIMS` with its tables `t`.
-#[inline(always)]
-fn table_dispatch(dim: usize, t: &DigitTable, a: u64, tail: f64) -> f64 {
-    macro_rules! arms {
-        ($($d:literal => $p:literal),*) => {
-            match dim {
-                $($d => reverse_with_table($p, t, a, tail),)*
-                _ => 0.0,
-            }
-        };
-    }
-    with_table_primes!(arms)
 }
 
 /// Radical inverse of `a` in `base` (2..=8161) as an `f64` (not yet clamped).
@@ -359,7 +371,7 @@ fn with_base<R>(dim: usize, f: impl Fn(u64) -> R) -> R {
 #[inline]
 fn radical_inverse_dispatch(dim: usize, a: u64) -> f64 {
     if dim > 0 && dim < TABLE_DIMS && a < TABLE_MAX_INDEX {
-        return table_dispatch(dim, &identity_tables()[dim], a, 0.0);
+        return reverse_with_table(&identity_tables()[dim], a, 0.0);
     }
     if dim == 0 {
         return a.reverse_bits() as f64 * TWO_POW_M64;
@@ -480,7 +492,7 @@ impl SplitMix64 {
 struct Permutation {
     digits: Box<[u16]>,
     tail: f64,
-    /// `inv_pow_f64(base, n)` for the digit counts of 64-bit indices in bases from 67 on
+    /// `inv_pow_f64(base, n)` for the digit counts of 64-bit indices in bases from 313 on
     /// (smaller bases have digit tables; larger counts are computed)
     inv_pow_f: [f64; 12],
 }
@@ -551,12 +563,24 @@ impl DigitPermutations {
 
     /// [`scrambled_radical_inverse`] with this set's permutation for `dim` (the same value bit
     /// for bit; small bases take several digits per step from precomputed tables).
-    #[inline]
+    #[inline(always)]
     pub fn scrambled_radical_inverse(&self, dim: usize, a: u64) -> f32 {
-        let d = dim % PRIME_TABLE_SIZE;
+        let d = if dim < PRIME_TABLE_SIZE {
+            dim
+        } else {
+            dim % PRIME_TABLE_SIZE
+        };
         if let (Some(t), true) = (self.tables.get(d), a < TABLE_MAX_INDEX) {
-            return to_unit_f32(table_dispatch(d, t, a, t.tail));
+            return to_unit_f32(reverse_with_table(t, a, t.tail));
         }
+        self.scrambled_without_table(d, a)
+    }
+
+    /// [`Self::scrambled_radical_inverse`] by the digit loop (dimensions from
+    /// [`TABLE_DIMS`] on, indices from [`TABLE_MAX_INDEX`] on): out of line, so that the
+    /// table path inlines into the sampler.
+    #[inline(never)]
+    fn scrambled_without_table(&self, d: usize, a: u64) -> f32 {
         to_unit_f32(permuted_radical_inverse_dispatch(d, self.permutation(d), a))
     }
 
@@ -842,6 +866,30 @@ mod tests {
                     radical_inverse(dim, a),
                     "dim {dim} a {a}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn table_quotients_are_exact_below_the_index_limit() {
+        let perms = DigitPermutations::new(5);
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        for t in perms.tables.iter().chain(identity_tables()) {
+            let bm = t.bm;
+            let check = |a: u64| assert_eq!(quotient(t, a), a / bm, "a {a} / {bm}");
+            for a in [0, 1, bm - 1, bm, bm + 1, TABLE_MAX_INDEX - 1] {
+                check(a);
+            }
+            // Multiples of bm and their neighbours near the limit, where the error is largest.
+            let top = (TABLE_MAX_INDEX - 1) / bm * bm;
+            for a in [top - 1, top, top - bm, top - bm - 1] {
+                check(a);
+            }
+            for _ in 0..5000 {
+                rng = rng
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                check((rng >> 13) % TABLE_MAX_INDEX);
             }
         }
     }

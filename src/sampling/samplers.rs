@@ -577,7 +577,7 @@ impl HaltonSampler {
         [self.value_1d(0), self.value_1d(1)]
     }
 
-    #[inline]
+    #[inline(always)]
     fn value_1d(&self, dim: u32) -> f32 {
         let g = self.global;
         match dim {
