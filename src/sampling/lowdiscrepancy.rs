@@ -194,6 +194,7 @@ struct DigitTable {
     /// `⌈2^64 / bm⌉`, with which `(a · magic) >> 64` is `a / bm` for every `a <`
     /// [`TABLE_MAX_INDEX`] (see [`quotient`])
     magic: u64,
+    /// the base (for the inverse powers past [`DigitTable::inv_pow_f`])
     base: u64,
     /// the contribution of the zero digits above the most significant one, as a numerator:
     /// `map(0) / (base - 1)`
@@ -233,9 +234,11 @@ impl DigitTable {
 /// `a / t.bm` for `a <` [`TABLE_MAX_INDEX`], by one multiplication: with `magic` equal to
 /// `2^64 / bm + e` (`0 <= e < 1`), `a · magic / 2^64` exceeds `a / bm` by less than
 /// `a / 2^64`, below `2^-13` and so below `1 / bm`: too little to pass the next integer (the
-/// fraction of `a / bm` is at most `1 − 1 / bm`). A run-time divisor, so that one loop serves every base: a `match` on the
-/// dimension with a literal divisor in each arm made the sampler's value a jump through a
-/// table and a function too large to inline.
+/// fraction of `a / bm` is at most `1 − 1 / bm`).
+///
+/// A run-time divisor, so that one loop serves every base: a `match` on the dimension with a
+/// literal divisor in each arm made the sampler's value a jump through a table and a
+/// function too large to inline.
 #[inline(always)]
 fn quotient(t: &DigitTable, a: u64) -> u64 {
     ((u128::from(a) * u128::from(t.magic)) >> 64) as u64
