@@ -736,32 +736,26 @@ impl Quadric {
         } else {
             ss = (ss - n * n.dot(ss)).normalize();
         }
+        // What only textures and bump maps read: left zero on a lean quadric.
+        let (uv, dndu, dndv) = if self.lean {
+            (vec2(0.0, 0.0), Vec3::ZERO, Vec3::ZERO)
+        } else {
+            (vec2(uv[0], uv[1]), o2w.normal(dndu), o2w.normal(dndv))
+        };
         Some(SurfaceInteraction {
             p,
             p_error,
             t: h.t as f32,
             n,
-            uv: if self.lean {
-                vec2(0.0, 0.0)
-            } else {
-                vec2(uv[0], uv[1])
-            },
+            uv,
             dpdu: dpdu_w,
             dpdv: dpdv_w,
             ns: n,
             ss,
             shading_dpdu: dpdu_w,
             shading_dpdv: dpdv_w,
-            dndu: if self.lean {
-                Vec3::ZERO
-            } else {
-                o2w.normal(dndu)
-            },
-            dndv: if self.lean {
-                Vec3::ZERO
-            } else {
-                o2w.normal(dndv)
-            },
+            dndu,
+            dndv,
             wo: -ray.d.normalize_near_unit(),
             material: NONE,
             area_light: NONE,
