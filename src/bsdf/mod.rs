@@ -50,7 +50,14 @@ pub enum TransportMode {
 }
 
 /// One scattering lobe, in the local shading frame.
+///
+/// With a tag byte of its own (`repr(u8)`): in the default layout the variant was encoded in
+/// a niche of one variant's fields, which took several instructions to decode at every
+/// `kind_flags` look-up of the loops over a BSDF's lobes; the byte makes a lobe 72
+/// bytes instead of 64 and the Cornell box's 2-spp path-traced frame 0.6 % fewer
+/// instructions (coffee's SPPM frame 0.35 %).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(u8)]
 pub enum Lobe {
     /// ideal diffuse reflection
     Lambertian {
