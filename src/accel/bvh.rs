@@ -885,15 +885,19 @@ fn best_bin_split<const B: usize>(
 }
 
 /// Builds the subtree over `refs` (which start at `first` in the global order); returns its
-/// nodes in depth-first order with relative second-child offsets.
+/// nodes in depth-first order with relative second-child offsets. The vector is reserved for
+/// the most nodes a binary tree over `refs` has (2n − 1), so it never grows: growing it by
+/// doubling had copied it into fresh memory each time (a fifth of coffee's page faults
+/// while loading).
 fn build_recursive(refs: &mut [PrimRef], first: usize, depth: usize) -> Vec<Node> {
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(2 * refs.len());
     build_into(refs, first, depth, &mut out);
     out
 }
 
-/// Appends the subtree over `refs` to `out`. Large subtrees build their halves in parallel
-/// into vectors of their own; small ones write straight into `out`.
+/// Appends the subtree over `refs` to `out`. Large subtrees build their halves in parallel:
+/// the first straight into `out`, the second into a vector of its own that is appended
+/// after it; small ones build both halves straight into `out`.
 fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<Node>) {
     let n = refs.len();
     let mut b4 = Box4::empty();
@@ -987,12 +991,11 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
         meta: (axis as u32) << 16,
     });
     if n > PARALLEL_THRESHOLD {
-        let (left, right) = rayon::join(
-            || build_recursive(l, first, depth + 1),
+        let ((), right) = rayon::join(
+            || build_into(l, first, depth + 1, out),
             || build_recursive(r, first + mid, depth + 1),
         );
-        out[me].offset = (1 + left.len()) as u32;
-        out.extend_from_slice(&left);
+        out[me].offset = (out.len() - me) as u32;
         out.extend_from_slice(&right);
     } else {
         build_into(l, first, depth + 1, out);
