@@ -42,10 +42,13 @@ impl Rgb {
     pub const fn to_array(self) -> [f32; 3] {
         [self.r, self.g, self.b]
     }
-    /// True when every channel is zero.
+    /// True when every channel is zero: the three comparisons combined without branches
+    /// (short-circuited, the first one's branch depended on the data at every vertex:
+    /// the Cornell box's path-traced frame took 0.2 % more instructions, coffee's SPPM
+    /// frame 0.4 %).
     #[inline(always)]
     pub fn is_black(&self) -> bool {
-        self.r == 0.0 && self.g == 0.0 && self.b == 0.0
+        (self.r == 0.0) & (self.g == 0.0) & (self.b == 0.0)
     }
     /// Luminance (the Y of XYZ for linear sRGB primaries).
     #[inline(always)]
