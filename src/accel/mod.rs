@@ -199,6 +199,10 @@ pub struct Geometry {
     /// children per BVH traversal node for the sets built from now on (None: the widest
     /// this processor traverses; benchmarks and tests set it to compare the widths)
     pub node_width: Option<Width>,
+    /// true where nothing reads a hit's normal derivatives (dndu, dndv: only bump maps do),
+    /// so that top-level triangle hits leave them zero (the builder decides; false computes
+    /// them)
+    pub skip_normal_derivatives: bool,
 }
 
 /// A hit found by traversal: enough to build the full interaction afterwards.
@@ -771,7 +775,8 @@ impl Geometry {
             };
             let m = &self.meshes[hit.source.mesh as usize];
             let tri = hit.source.vtx.map(|v| v as usize);
-            return m.interaction_at(tri, hit.p, ray, hit.t, hit.b, prim);
+            let derivatives = !self.skip_normal_derivatives;
+            return m.interaction_at(tri, hit.p, ray, hit.t, hit.b, prim, derivatives);
         }
         let info = *self.hit_info(hit);
         let (local_ray, inst) = if hit.instance == NONE {

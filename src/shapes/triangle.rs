@@ -140,12 +140,17 @@ impl TriangleMesh {
         b: [f32; 3],
         prim: [u32; 3],
     ) -> SurfaceInteraction {
-        self.interaction_at(self.tri(i), self.positions(i), ray, t, b, prim)
+        self.interaction_at(self.tri(i), self.positions(i), ray, t, b, prim, true)
     }
 
     /// [`Self::interaction_of`] given the triangle's vertex indices and positions (a packet
-    /// of the hierarchy holds both, in cache after the hit test).
+    /// of the hierarchy holds both, in cache after the hit test). Without
+    /// `normal_derivatives` the interaction's dndu and dndv stay zero: for scenes where
+    /// nothing reads them ([`crate::accel::Geometry::skip_normal_derivatives`]). (The hit's
+    /// t and barycentrics as one tuple argument made coffee's frame 0.13 % more instructions:
+    /// hence the eight arguments.)
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     pub fn interaction_at(
         &self,
         tri: [usize; 3],
@@ -154,6 +159,7 @@ impl TriangleMesh {
         t: f32,
         b: [f32; 3],
         prim: [u32; 3],
+        normal_derivatives: bool,
     ) -> SurfaceInteraction {
         let [uv0, uv1, uv2] = self.uvs_at(tri);
         let duv02 = uv0 - uv2;
@@ -193,7 +199,7 @@ impl TriangleMesh {
             if v.length_squared() > 0.0 {
                 ns = v.normalize();
             }
-            if !degenerate {
+            if normal_derivatives && !degenerate {
                 let dn1 = nn[ia] - nn[ic];
                 let dn2 = nn[ib] - nn[ic];
                 let inv = 1.0 / det;
@@ -618,6 +624,58 @@ mod tests {
             alpha: NONE,
             ..Default::default()
         }
+    }
+
+    /// Without normal derivatives a hit's interaction is the full one bit for bit, but for
+    /// dndu and dndv, which stay zero (and which the full one has, with curved normals).
+    #[test]
+    fn interactions_without_normal_derivatives_differ_only_in_them() {
+        let mut rng = Rng::new(5);
+        let mut v = |s: f32| {
+            vec3(
+                rng.uniform() - 0.5,
+                rng.uniform() - 0.5,
+                rng.uniform() - 0.5,
+            ) * s
+        };
+        let p: Vec<Vec3> = (0..30).map(|_| v(2.0)).collect();
+        let n: Vec<Vec3> = (0..30)
+            .map(|_| (v(1.0) + vec3(0.0, 0.0, 1.0)).normalize())
+            .collect();
+        let uv: Vec<Vec2> = (0..30)
+            .map(|k| vec2(k as f32 * 0.1, (k * k) as f32 * 0.01))
+            .collect();
+        let m = TriangleMesh {
+            p,
+            n: Some(n),
+            uv: Some(uv),
+            indices: (0..30).collect(),
+            ..Default::default()
+        };
+        let mut compared = 0;
+        for i in 0..m.len() {
+            for _ in 0..50 {
+                let [p0, p1, p2] = m.positions(i);
+                let target = (p0 + p1 + p2) * (1.0 / 3.0) + v(0.3);
+                let o = target + v(6.0);
+                let ray = Ray::new(o, target - o, f32::INFINITY);
+                let sh = RayShear::new(ray.d);
+                let Some((t, b0, b1, b2)) = intersect_triangle(ray.o, &sh, ray.t_max, p0, p1, p2)
+                else {
+                    continue;
+                };
+                let at = |d| {
+                    m.interaction_at(m.tri(i), [p0, p1, p2], &ray, t, [b0, b1, b2], [1, 2, 3], d)
+                };
+                let (mut full, lean) = (at(true), at(false));
+                assert_eq!((lean.dndu, lean.dndv), (Vec3::ZERO, Vec3::ZERO));
+                assert!(full.dndu != Vec3::ZERO || full.dndv != Vec3::ZERO);
+                (full.dndu, full.dndv) = (Vec3::ZERO, Vec3::ZERO);
+                assert_eq!(format!("{full:?}"), format!("{lean:?}"));
+                compared += 1;
+            }
+        }
+        assert!(compared > 300, "{compared} hits");
     }
 
     #[test]

@@ -220,6 +220,51 @@ fn path_tracer_images_do_not_depend_on_the_thread_count() {
     assert!(a.image == b.image);
 }
 
+/// Triangle hits leave their normal derivatives zero where nothing reads them
+/// (`Geometry::skip_normal_derivatives`): the builder decides so only where no material has
+/// a bump map (the only reader), and the image is the same bit for bit as with them.
+#[test]
+fn meshes_skip_normal_derivatives_only_where_no_bump_map_reads_them() {
+    let world = |material: &str| {
+        format!(
+            r#"LookAt 0 0.5 5  0 0 0  0 1 0
+Camera "perspective" "float fov" [30]
+Film "image" "integer xresolution" [24] "integer yresolution" [24]
+Integrator "path" "integer maxdepth" [4]
+WorldBegin
+LightSource "point" "point from" [2 3 4] "rgb I" [20 20 20]
+Texture "bumps" "float" "checkerboard" "float uscale" [8] "float vscale" [8]
+  "float tex1" [0] "float tex2" [0.02]
+{material}
+Shape "trianglemesh" "integer indices" [0 1 2 0 2 3]
+  "point P" [-3 -1 -3  3 -1 -3  3 -1 3  -3 -1 3]
+  "normal N" [-0.3 1 -0.3  0.3 1 -0.3  0.3 1 0.3  -0.3 1 0.3]
+  "float uv" [0 0 1 0 1 1 0 1]
+AttributeBegin
+Material "plastic" "rgb Kd" [0.2 0.3 0.6]
+Shape "trianglemesh" "integer indices" [0 1 2]
+  "point P" [-1 -0.5 0  1 -0.5 0  0 1.2 0.3]
+  "normal N" [-0.5 0 1  0.5 0 1  0 0.5 1]
+AttributeEnd
+"#
+        )
+    };
+    let constant = scene(&world(r#"Material "matte" "rgb Kd" [0.5 0.5 0.5]"#));
+    assert!(constant.geometry.skip_normal_derivatives);
+    let bumpy = scene(&world(
+        r#"Material "matte" "rgb Kd" [0.5 0.5 0.5] "texture bumpmap" "bumps""#,
+    ));
+    assert!(!bumpy.geometry.skip_normal_derivatives);
+    let mut full = scene(&world(r#"Material "matte" "rgb Kd" [0.5 0.5 0.5]"#));
+    full.geometry.skip_normal_derivatives = false;
+    let (a, b) = (render_path(&constant, 4), render_path(&full, 4));
+    assert!(a.image.iter().any(|p| p.luminance() > 0.0));
+    assert!(
+        a.image == b.image,
+        "skipping the normal derivatives changed the image"
+    );
+}
+
 /// Spheres whose (u, v) nothing reads skip computing it (`Quadric::lean`): the builder
 /// marks them only where every material's lobes are fixed, and the image is the same bit for bit as with the full interactions.
 #[test]

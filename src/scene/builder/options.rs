@@ -37,7 +37,7 @@ impl Builder {
         self.warn_unclosed_block();
 
         let needs_differentials = self.textures.needs_differentials();
-        self.mark_lean_quadrics();
+        self.mark_lean_interactions();
         let has_motion =
             camera.motion.is_some() || self.geometry.instances.iter().any(|i| i.motion.is_some());
         Ok(Scene {
@@ -70,11 +70,15 @@ impl Builder {
     /// from ([`crate::shapes::quadric::Quadric::lean`]): where every material's lobes are
     /// fixed (constant parameters, no bump map: they read nothing of the hit but its frame)
     /// or it is an interface, and the quadric's alpha texture is absent or constant.
-    fn mark_lean_quadrics(&mut self) {
+    /// The same test decides whether triangle hits need their normal derivatives
+    /// ([`crate::accel::Geometry::skip_normal_derivatives`]): only a material whose lobes
+    /// are not fixed (a bump map) reads them.
+    fn mark_lean_interactions(&mut self) {
         let read = self
             .materials
             .iter()
             .any(|m| !m.has_fixed_lobes() && !m.is_interface());
+        self.geometry.skip_normal_derivatives = !read;
         for q in &mut self.geometry.quadrics {
             q.lean = !read
                 && (q.alpha == crate::shapes::NONE
