@@ -43,7 +43,7 @@ impl Rgb {
         [self.r, self.g, self.b]
     }
     /// True when every channel is zero: the three comparisons combined without branches
-    /// (short-circuited, the first one's branch depended on the data at every vertex:
+    /// (short-circuited, each float `==` was two conditional jumps, the second for NaN:
     /// the Cornell box's path-traced frame took 0.2 % more instructions, coffee's SPPM
     /// frame 0.4 %).
     #[inline(always)]
