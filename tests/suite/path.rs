@@ -220,20 +220,30 @@ fn path_tracer_images_do_not_depend_on_the_thread_count() {
     assert!(a.image == b.image);
 }
 
+/// A 24×24 path-traced scene seen from `eye` (towards the origin) under a point light, with
+/// `world` after the light: the frame of the tests below that compare two builds of a scene.
+fn small_lit_scene(eye: &str, world: &str) -> String {
+    format!(
+        r#"LookAt {eye}  0 0 0  0 1 0
+Camera "perspective" "float fov" [30]
+Film "image" "integer xresolution" [24] "integer yresolution" [24]
+Integrator "path" "integer maxdepth" [4]
+WorldBegin
+LightSource "point" "point from" [2 3 4] "rgb I" [20 20 20]
+{world}"#
+    )
+}
+
 /// Triangle hits leave their normal derivatives zero where nothing reads them
 /// (`Geometry::skip_normal_derivatives`): the builder decides so only where no material has
 /// a bump map (the only reader), and the image is the same bit for bit as with them.
 #[test]
 fn meshes_skip_normal_derivatives_only_where_no_bump_map_reads_them() {
     let world = |material: &str| {
-        format!(
-            r#"LookAt 0 0.5 5  0 0 0  0 1 0
-Camera "perspective" "float fov" [30]
-Film "image" "integer xresolution" [24] "integer yresolution" [24]
-Integrator "path" "integer maxdepth" [4]
-WorldBegin
-LightSource "point" "point from" [2 3 4] "rgb I" [20 20 20]
-Texture "bumps" "float" "checkerboard" "float uscale" [8] "float vscale" [8]
+        small_lit_scene(
+            "0 0.5 5",
+            &format!(
+                r#"Texture "bumps" "float" "checkerboard" "float uscale" [8] "float vscale" [8]
   "float tex1" [0] "float tex2" [0.02]
 {material}
 Shape "trianglemesh" "integer indices" [0 1 2 0 2 3]
@@ -247,6 +257,7 @@ Shape "trianglemesh" "integer indices" [0 1 2]
   "normal N" [-0.5 0 1  0.5 0 1  0 0.5 1]
 AttributeEnd
 "#
+            ),
         )
     };
     let constant = scene(&world(r#"Material "matte" "rgb Kd" [0.5 0.5 0.5]"#));
@@ -270,14 +281,10 @@ AttributeEnd
 #[test]
 fn lean_spheres_render_the_same_image_and_only_where_nothing_reads_uv() {
     let world = |sphere_material: &str| {
-        format!(
-            r#"LookAt 0 0 5  0 0 0  0 1 0
-Camera "perspective" "float fov" [30]
-Film "image" "integer xresolution" [24] "integer yresolution" [24]
-Integrator "path" "integer maxdepth" [4]
-WorldBegin
-LightSource "point" "point from" [2 3 4] "rgb I" [20 20 20]
-Texture "checks" "spectrum" "checkerboard" "float uscale" [8] "float vscale" [8]
+        small_lit_scene(
+            "0 0 5",
+            &format!(
+                r#"Texture "checks" "spectrum" "checkerboard" "float uscale" [8] "float vscale" [8]
 Material "matte" "rgb Kd" [0.5 0.5 0.5]
 Shape "trianglemesh" "integer indices" [0 1 2 0 2 3]
   "point P" [-3 -1 -3  3 -1 -3  3 -1 3  -3 -1 3]
@@ -289,6 +296,7 @@ Material "glass"
 Shape "sphere" "float radius" [0.5]
 AttributeEnd
 "#
+            ),
         )
     };
     let constant = scene(&world(r#"Material "plastic" "rgb Kd" [0.2 0.3 0.6]"#));
