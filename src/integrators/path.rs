@@ -17,7 +17,7 @@ use crate::filters::FilterSampler;
 use crate::geometry::{vec2, Vec3};
 use crate::integrators::sppm::{RenderError, RenderOptions, RenderReport, TiledPixels};
 use crate::lights::sampler::LightSampler;
-use crate::sampling::samplers::Sampler;
+use crate::sampling::samplers::{SampleSource, Sampler, WithSampler};
 use crate::scene::Scene;
 use crate::spectrum::Rgb;
 use rayon::prelude::*;
@@ -91,12 +91,12 @@ pub fn li(
 /// [`li`] building each vertex's BSDF in `bsdf` (a radiance-mode scratch that a tile's paths
 /// share: every vertex overwrites it before reading it, and making an empty one is a
 /// memory copy of the whole BSDF per path).
-fn li_in(
+fn li_in<S: SampleSource>(
     scene: &Scene,
     settings: &PathSettings,
     lights: &LightSampler,
     mut ray: crate::geometry::Ray,
-    sampler: &mut Sampler,
+    sampler: &mut S,
     primary: Option<(&crate::camera::CameraRay, f32)>,
     bsdf: &mut Bsdf,
 ) -> Rgb {
@@ -235,7 +235,7 @@ struct Leaving {
 /// leaves in. `m` is the material whose BSSRDF the hit has (`Material::bssrdf_source`). None
 /// ends the path (no exit found).
 #[allow(clippy::too_many_arguments)]
-fn leave_object(
+fn leave_object<S: SampleSource>(
     scene: &Scene,
     settings: &PathSettings,
     lights: &LightSampler,
@@ -243,7 +243,7 @@ fn leave_object(
     m: &crate::materials::Material,
     ctx: &crate::textures::TexCtx,
     bsdf: &Bsdf,
-    sampler: &mut Sampler,
+    sampler: &mut S,
 ) -> Option<Leaving> {
     let b = m.bssrdf(si, ctx, &scene.textures)?;
     let (u1, u2) = (sampler.get_1d(), sampler.get_2d());
@@ -322,9 +322,9 @@ struct TileTracer<'a> {
 
 impl TileTracer<'_> {
     /// Adds samples `range` of pixel (px, py) to `acc`, in sample order.
-    fn samples(
+    fn samples<S: SampleSource>(
         &self,
-        s: &mut Sampler,
+        s: &mut S,
         bsdf: &mut Bsdf,
         px: usize,
         py: usize,
@@ -404,24 +404,45 @@ fn render_pass(
             return;
         }
         let _flush = crate::integrators::fpenv::FlushDenormals::new();
-        let mut s = t.sampler.clone();
-        let mut bsdf = Bsdf::empty(TransportMode::Radiance);
         out.copy_from_slice(&sums[tile.start..tile.start + tile.w * tile.h]);
+        t.sampler.clone().with_concrete(TileWork {
+            tracer: t,
+            tile,
+            out,
+            range: range.clone(),
+        });
+    });
+    !stopped.load(Ordering::Relaxed)
+}
+
+/// One tile's samples `range`, added to its pixels' sums `out` (tile order).
+struct TileWork<'a, 't> {
+    tracer: &'a TileTracer<'t>,
+    tile: &'a crate::integrators::sppm::camera_pass::Tile,
+    out: &'a mut [PixelSum],
+    range: std::ops::Range<u32>,
+}
+
+impl WithSampler for TileWork<'_, '_> {
+    type Output = ();
+
+    fn run<S: SampleSource>(self, s: &mut S) {
+        let tile = self.tile;
+        let mut bsdf = Bsdf::empty(TransportMode::Radiance);
         for ty in 0..tile.h {
             for tx in 0..tile.w {
-                let acc = &mut out[ty * tile.w + tx];
-                t.samples(
-                    &mut s,
+                let acc = &mut self.out[ty * tile.w + tx];
+                self.tracer.samples(
+                    s,
                     &mut bsdf,
                     tile.x0 + tx,
                     tile.y0 + ty,
-                    range.clone(),
+                    self.range.clone(),
                     acc,
                 );
             }
         }
-    });
-    !stopped.load(Ordering::Relaxed)
+    }
 }
 
 /// The image of `sums`, row-major, film scale applied.

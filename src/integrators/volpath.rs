@@ -23,7 +23,7 @@ use crate::geometry::{Ray, Vec3};
 use crate::lights::sampler::LightSampler;
 use crate::lights::Light;
 use crate::media::{HenyeyGreenstein, MediumSample};
-use crate::sampling::samplers::Sampler;
+use crate::sampling::samplers::SampleSource;
 use crate::sampling::Rng;
 use crate::scene::Scene;
 use crate::shapes::{SurfaceInteraction, NONE};
@@ -148,7 +148,7 @@ pub fn li(
     settings: &PathSettings,
     lights: &LightSampler,
     mut ray: Ray,
-    sampler: &mut Sampler,
+    sampler: &mut impl SampleSource,
     bsdf: &mut crate::bsdf::Bsdf,
 ) -> Rgb {
     let mut rng = Rng::new((f64::from(sampler.get_1d()) * 4_294_967_296.0) as u64);
@@ -224,7 +224,7 @@ fn medium_vertex(
     st: &mut PathState,
     ray: &Ray,
     p: Vec3,
-    sampler: &mut Sampler,
+    sampler: &mut impl SampleSource,
     rng: &mut Rng,
 ) -> Option<Ray> {
     if st.bounces >= settings.max_depth {
@@ -272,7 +272,7 @@ fn surface_vertex(
     st: &mut PathState,
     si: &SurfaceInteraction,
     bsdf: &crate::bsdf::Bsdf,
-    sampler: &mut Sampler,
+    sampler: &mut impl SampleSource,
     rng: &mut Rng,
 ) -> Option<Ray> {
     let wo = si.wo;
@@ -319,7 +319,11 @@ fn surface_vertex(
 }
 
 /// pbrt-v3's Russian roulette after the fourth bounce (None: the path ends).
-fn roulette(settings: &PathSettings, st: &mut PathState, sampler: &mut Sampler) -> Option<()> {
+fn roulette(
+    settings: &PathSettings,
+    st: &mut PathState,
+    sampler: &mut impl SampleSource,
+) -> Option<()> {
     let rr_beta = st.beta * st.eta_scale;
     if rr_beta.max_component() < settings.rr_threshold && st.bounces > 4 {
         let q = (1.0 - rr_beta.max_component()).max(0.05);

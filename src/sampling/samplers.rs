@@ -731,6 +731,75 @@ impl ZeroTwoSampler {
 sampler_methods!(ZeroTwoSampler);
 
 // ---------------------------------------------------------------------------------------------
+// The common interface
+// ---------------------------------------------------------------------------------------------
+
+/// The per-sample interface of every sampler (the inherent methods of the same names), and of
+/// [`Sampler`], which matches on its variant at each call. An integrator generic over it is
+/// compiled once per sampler type and chooses the type once per tile
+/// ([`Sampler::with_concrete`]): the path tracer draws about a dozen values per path vertex,
+/// and as calls through the enum each was a call of a function too large to inline (its
+/// five variants), with its own register saves and the match.
+pub trait SampleSource {
+    /// Begins sample `index` of `pixel`; resets the dimension counter to 0.
+    fn start_pixel_sample(&mut self, pixel: [i32; 2], index: u32);
+    /// Next 1-D sample in `[0, 1)`; consumes one dimension.
+    fn get_1d(&mut self) -> f32;
+    /// Next 2-D sample in `[0, 1)^2`; consumes two dimensions.
+    fn get_2d(&mut self) -> [f32; 2];
+    /// Consumes `n` dimensions without computing them.
+    fn skip(&mut self, n: u32);
+    /// The film position sample (dimensions 0 and 1; the counter is then at least 2).
+    fn get_pixel_2d(&mut self) -> [f32; 2];
+}
+
+/// Forwards [`SampleSource`] to a type's inherent methods.
+macro_rules! sample_source {
+    ($($t:ty),*) => {$(
+        impl SampleSource for $t {
+            #[inline(always)]
+            fn start_pixel_sample(&mut self, pixel: [i32; 2], index: u32) {
+                <$t>::start_pixel_sample(self, pixel, index)
+            }
+            #[inline(always)]
+            fn get_1d(&mut self) -> f32 {
+                <$t>::get_1d(self)
+            }
+            #[inline(always)]
+            fn get_2d(&mut self) -> [f32; 2] {
+                <$t>::get_2d(self)
+            }
+            #[inline(always)]
+            fn skip(&mut self, n: u32) {
+                <$t>::skip(self, n)
+            }
+            #[inline(always)]
+            fn get_pixel_2d(&mut self) -> [f32; 2] {
+                <$t>::get_pixel_2d(self)
+            }
+        }
+    )*};
+}
+
+sample_source!(
+    IndependentSampler,
+    StratifiedSampler,
+    HaltonSampler,
+    SobolSampler,
+    ZeroTwoSampler,
+    Sampler
+);
+
+/// Work to run with a sampler of its concrete type ([`Sampler::with_concrete`]): a generic
+/// method cannot be a closure.
+pub trait WithSampler {
+    /// What the work returns.
+    type Output;
+    /// Runs the work with `sampler`.
+    fn run<S: SampleSource>(self, sampler: &mut S) -> Self::Output;
+}
+
+// ---------------------------------------------------------------------------------------------
 // The enum
 // ---------------------------------------------------------------------------------------------
 
@@ -769,6 +838,12 @@ impl Sampler {
     /// Samples per pixel (after any rounding the sampler does).
     pub fn samples_per_pixel(&self) -> u32 {
         dispatch!(self, s => s.samples_per_pixel())
+    }
+
+    /// Runs `work` with this sampler as its own type (one match, then every value is drawn
+    /// without one).
+    pub fn with_concrete<W: WithSampler>(&mut self, work: W) -> W::Output {
+        dispatch!(self, s => work.run(s))
     }
 
     /// Begin sample `index` of pixel (x, y); resets the dimension counter to 0.
@@ -881,19 +956,53 @@ mod tests {
         }
     }
 
-    /// A fixed mixed sequence of calls for one pixel sample.
-    fn trace(s: &mut Sampler, pixel: [i32; 2], index: u32) -> Vec<f32> {
+    /// A fixed mixed sequence of calls for one pixel sample (a skip among them).
+    fn trace<S: SampleSource>(s: &mut S, pixel: [i32; 2], index: u32) -> Vec<f32> {
         s.start_pixel_sample(pixel, index);
         let mut out = Vec::new();
         out.extend(s.get_pixel_2d());
         for k in 0..40 {
             if k % 3 == 0 {
                 out.extend(s.get_2d());
+            } else if k == 20 {
+                s.skip(3);
             } else {
                 out.push(s.get_1d());
             }
         }
         out
+    }
+
+    /// [`trace`] of every pixel sample asked for, with the sampler as its own type, and
+    /// that type's name.
+    struct TraceConcrete<'a>(&'a [([i32; 2], u32)]);
+
+    impl WithSampler for TraceConcrete<'_> {
+        type Output = (Vec<Vec<f32>>, &'static str);
+
+        fn run<S: SampleSource>(self, s: &mut S) -> Self::Output {
+            let traces = self.0.iter().map(|&(p, i)| trace(s, p, i)).collect();
+            (traces, std::any::type_name::<S>())
+        }
+    }
+
+    #[test]
+    fn a_sampler_as_its_own_type_draws_what_the_enum_draws() {
+        let samples: Vec<([i32; 2], u32)> = PIXELS
+            .iter()
+            .flat_map(|&p| [(p, 0), (p, 5), (p, 15)])
+            .collect();
+        for (name, s) in all_samplers(16) {
+            let through_enum: Vec<Vec<f32>> = samples
+                .iter()
+                .map(|&(p, i)| trace(&mut s.clone(), p, i))
+                .collect();
+            let (concrete, type_name) = s.clone().with_concrete(TraceConcrete(&samples));
+            assert_eq!(concrete, through_enum, "{name}");
+            // The work ran with the variant's type, not the enum.
+            assert!(!type_name.ends_with("::Sampler"), "{name}: {type_name}");
+            assert!(type_name.ends_with("Sampler"), "{name}: {type_name}");
+        }
     }
 
     const PIXELS: [[i32; 2]; 7] = [
