@@ -72,6 +72,16 @@ pub fn sin2_phi(w: Vec3) -> f32 {
 pub fn same_hemisphere(a: Vec3, b: Vec3) -> bool {
     a.z * b.z > 0.0
 }
+/// The density of a cosine-weighted reflection lobe: |cos θi| / π on the side of `wo`, 0 on
+/// the other.
+#[inline(always)]
+pub fn lambertian_pdf(wo: Vec3, wi: Vec3) -> f32 {
+    if same_hemisphere(wo, wi) {
+        abs_cos_theta(wi) * crate::geometry::INV_PI
+    } else {
+        0.0
+    }
+}
 /// Mirror `wo` about `n`.
 #[inline(always)]
 pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {

@@ -572,6 +572,9 @@ impl Lobe {
                 let pdf = fresnel_blend_pdf(wo, wi, wh, || distrib.pdf_of_d(wo, wh, d));
                 (f, pdf)
             }
+            // The most common lobe, here rather than through the calls of `f` and `pdf`
+            // (whose matches over every lobe are not inlined): the same values.
+            Lobe::Lambertian { r } => (r * INV_PI, lambertian_pdf(wo, wi)),
             _ => (self.f(wo, wi, mode), self.pdf(wo, wi)),
         }
     }
@@ -584,11 +587,7 @@ impl Lobe {
         match *self {
             Lobe::Disney(_) | Lobe::Hair { .. } | Lobe::Fourier { .. } => 0.0,
             Lobe::Lambertian { .. } | Lobe::OrenNayar { .. } | Lobe::SubsurfaceExit { .. } => {
-                if same_hemisphere(wo, wi) {
-                    abs_cos_theta(wi) * INV_PI
-                } else {
-                    0.0
-                }
+                lambertian_pdf(wo, wi)
             }
             Lobe::LambertianTransmission { .. } => {
                 if same_hemisphere(wo, wi) {
@@ -675,8 +674,9 @@ impl Lobe {
             Draw::Pending { wi, wh } => (wi, wh),
         };
         let (f, pdf) = match *self {
-            Lobe::Lambertian { .. }
-            | Lobe::OrenNayar { .. }
+            // As in `f_pdf`: the most common lobe without the call of `f`.
+            Lobe::Lambertian { r } => (r * INV_PI, cosine_hemisphere_pdf(wi.z.abs())),
+            Lobe::OrenNayar { .. }
             | Lobe::SubsurfaceExit { .. }
             | Lobe::LambertianTransmission { .. } => {
                 (self.f(wo, wi, mode), cosine_hemisphere_pdf(wi.z.abs()))
