@@ -943,7 +943,6 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
         (n / 2, false)
     } else {
         let scale = bins as f32 / extent;
-        let bin_of = |c: f32| (((c - cb.min[axis]) * scale) as usize).min(bins - 1);
         let total = bounds.surface_area();
         let split_cost = TRAVERSAL_COST + if total > 0.0 { best / total } else { 0.0 };
         let leaf_cost = leaf_price(n as u32, packable == n);
@@ -957,10 +956,15 @@ fn build_into(refs: &mut [PrimRef], first: usize, depth: usize, out: &mut Vec<No
             out.push(leaf(bounds, first, n));
             return;
         } else {
+            // Left: the bins up to `best_split`, i.e. the binned position (the value that
+            // `sah_splits` truncates, computed by the same operations) below the next bin's
+            // start: the same sides as truncating it, with a comparison instead of a
+            // conversion (a saturating float-to-integer cast is a dozen instructions).
+            let (lo, limit) = (cb.min[axis], (best_split + 1) as f32);
             let mut i = 0;
             let mut j = n;
             while i < j {
-                if bin_of(refs[i].centroid(axis)) <= best_split {
+                if (refs[i].centroid(axis) - lo) * scale < limit {
                     i += 1;
                 } else {
                     j -= 1;
