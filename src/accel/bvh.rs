@@ -233,6 +233,18 @@ impl Box4 {
         }
     }
 
+    /// `self.to_bounds().surface_area()` in the lanes: the same products, summed in the same
+    /// order (0 for an empty box).
+    #[inline(always)]
+    fn surface_area(self) -> f32 {
+        if self.hi.lt(self.lo).bits() & 0b111 != 0 {
+            return 0.0;
+        }
+        let d = self.hi - self.lo;
+        let p = (d * d.yzx()).to_array();
+        2.0 * (p[0] + p[1] + p[2])
+    }
+
     fn to_bounds(self) -> Bounds3 {
         let (l, h) = (self.lo.to_array(), self.hi.to_array());
         Bounds3 {
@@ -838,45 +850,43 @@ fn sah_splits<const B: usize>(
     })
 }
 
-/// The cheapest split of one axis's bins (see [`sah_splits`]).
+/// The cheapest split of one axis's bins (see [`sah_splits`]): after each non-empty bin but
+/// the last, the price of the two sides (a split after an empty bin costs what the split
+/// before it costs, and the first of equal costs wins). The sweeps visit the non-empty bins
+/// only: most bins of small nodes are empty, and testing each had been a third of the
+/// build's instructions, with a misprediction in every few.
 fn best_bin_split<const B: usize>(
     bin_count: &[u32; B],
     bin_boxes: &[Box4; B],
     packets: bool,
 ) -> Option<(f32, usize)> {
     let price = |n: u32| leaf_price(n, packets);
+    let mut used = [0u8; B];
+    let mut m = 0;
+    for (i, &c) in bin_count.iter().enumerate() {
+        used[m] = i as u8;
+        m += usize::from(c > 0);
+    }
+    // The right side of a split before used bin k: used bins k.. (k >= 1).
     let mut right_area = [0.0f32; B];
     let mut right_count = [0u32; B];
     let mut acc = Box4::empty();
     let mut cnt = 0;
-    // An empty bin changes neither box nor count, so its area is its neighbour's, and a
-    // split after it costs exactly what the split before it costs (which `<` keeps): small
-    // nodes, whose bins are mostly empty, skip those areas.
-    for i in (1..B).rev() {
-        if bin_count[i] == 0 && i + 1 < B {
-            right_area[i] = right_area[i + 1];
-            right_count[i] = cnt;
-            continue;
-        }
+    for k in (1..m).rev() {
+        let i = used[k] as usize;
         acc = acc.union(bin_boxes[i]);
         cnt += bin_count[i];
-        right_area[i] = acc.to_bounds().surface_area();
-        right_count[i] = cnt;
+        right_area[k] = acc.surface_area();
+        right_count[k] = cnt;
     }
     let mut best: Option<(f32, usize)> = None;
     let mut acc = Box4::empty();
     let mut cnt = 0;
-    for i in 0..B - 1 {
-        if bin_count[i] == 0 {
-            continue;
-        }
+    for k in 0..m.saturating_sub(1) {
+        let i = used[k] as usize;
         acc = acc.union(bin_boxes[i]);
         cnt += bin_count[i];
-        if right_count[i + 1] == 0 {
-            continue;
-        }
-        let cost = price(cnt) * acc.to_bounds().surface_area()
-            + price(right_count[i + 1]) * right_area[i + 1];
+        let cost = price(cnt) * acc.surface_area() + price(right_count[k + 1]) * right_area[k + 1];
         if best.is_none_or(|(b, _)| cost < b) {
             best = Some((cost, i));
         }
@@ -1132,6 +1142,101 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A random box: sometimes flat, empty or huge on some axis.
+    fn random_box(rng: &mut Rng) -> Bounds3 {
+        let mut lo = [0.0f32; 3];
+        let mut hi = [0.0f32; 3];
+        for a in 0..3 {
+            lo[a] = (rng.uniform() - 0.5) * 20.0;
+            hi[a] = match (rng.uniform() * 8.0) as u32 {
+                0 => lo[a],
+                1 => lo[a] - 1.0,
+                2 => lo[a] + 1e30,
+                _ => lo[a] + rng.uniform() * 5.0,
+            };
+        }
+        Bounds3 {
+            min: Vec3::new(lo[0], lo[1], lo[2]),
+            max: Vec3::new(hi[0], hi[1], hi[2]),
+        }
+    }
+
+    #[test]
+    fn box4_surface_area_is_the_bounds_area_bit_for_bit() {
+        let mut rng = Rng::new(17);
+        let mut nonzero = 0;
+        for _ in 0..20_000 {
+            let b = random_box(&mut rng);
+            let want = b.surface_area();
+            assert_eq!(
+                Box4::from_bounds(&b).surface_area().to_bits(),
+                want.to_bits(),
+                "{b:?}"
+            );
+            nonzero += usize::from(want > 0.0);
+        }
+        assert_eq!(Box4::empty().surface_area(), 0.0);
+        assert!(nonzero > 5_000, "{nonzero}");
+    }
+
+    /// The split of `best_bin_split` by brute force: every split after a bin, each side's box
+    /// and count gathered from the bins afresh.
+    fn best_split_by_brute_force<const B: usize>(
+        count: &[u32; B],
+        boxes: &[Box4; B],
+        packets: bool,
+    ) -> Option<(f32, usize)> {
+        let side = |r: std::ops::Range<usize>| {
+            let n: u32 = count[r.clone()].iter().sum();
+            let b = boxes[r].iter().fold(Box4::empty(), |acc, b| acc.union(*b));
+            (n, b.to_bounds().surface_area())
+        };
+        let mut best: Option<(f32, usize)> = None;
+        for (i, &c) in count.iter().enumerate().take(B - 1) {
+            let ((nl, al), (nr, ar)) = (side(0..i + 1), side(i + 1..B));
+            if c == 0 || nr == 0 {
+                continue;
+            }
+            let cost = leaf_price(nl, packets) * al + leaf_price(nr, packets) * ar;
+            if best.is_none_or(|(b, _)| cost < b) {
+                best = Some((cost, i));
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn best_bin_split_is_the_cheapest_split_after_a_used_bin() {
+        let mut rng = Rng::new(23);
+        let mut found = 0;
+        for case in 0..3000 {
+            let mut count = [0u32; N_BINS];
+            let mut boxes = [Box4::empty(); N_BINS];
+            // Few bins used in most cases (as in small nodes), all in some, none in a few.
+            let used = match case % 5 {
+                0 => 1.0,
+                1 => 0.0,
+                _ => rng.uniform(),
+            };
+            for i in 0..N_BINS {
+                if rng.uniform() < used {
+                    count[i] = 1 + (rng.uniform() * 9.0) as u32;
+                    let mut b = random_box(&mut rng);
+                    b.max = b.max.max(b.min);
+                    boxes[i] = Box4::from_bounds(&b);
+                }
+            }
+            for packets in [false, true] {
+                let got = best_bin_split(&count, &boxes, packets);
+                let want = best_split_by_brute_force(&count, &boxes, packets);
+                let bits = |s: Option<(f32, usize)>| s.map(|(c, i)| (c.to_bits(), i));
+                assert_eq!(bits(got), bits(want), "case {case}: {count:?}");
+                found += usize::from(got.is_some());
+            }
+        }
+        assert!(found > 3000, "{found}");
     }
 
     #[test]

@@ -46,6 +46,12 @@ impl F4 {
         F4(imp::min(self.0, o.0))
     }
 
+    /// The lanes rotated: `[y, z, x, w]` of `[x, y, z, w]`.
+    #[inline(always)]
+    pub fn yzx(self) -> F4 {
+        F4(imp::yzx(self.0))
+    }
+
     /// Each lane truncated toward zero to an `i32`; a lane that is NaN or out of `i32`'s range
     /// gives an unspecified value (`i32::MIN` on x86_64).
     #[inline(always)]
@@ -293,6 +299,10 @@ mod imp {
         unsafe { _mm_movemask_ps(a) as u32 }
     }
     #[inline(always)]
+    pub fn yzx(a: V) -> V {
+        unsafe { _mm_shuffle_ps::<0b11_00_10_01>(a, a) }
+    }
+    #[inline(always)]
     pub fn trunc_i32(a: V) -> [i32; 4] {
         let mut out = [0i32; 4];
         unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), _mm_cvttps_epi32(a)) };
@@ -387,6 +397,10 @@ mod imp {
             m |= (x.to_bits() >> 31) << j;
         }
         m
+    }
+    #[inline(always)]
+    pub fn yzx(a: V) -> V {
+        [a[1], a[2], a[0], a[3]]
     }
     #[inline(always)]
     pub fn trunc_i32(a: V) -> [i32; 4] {
